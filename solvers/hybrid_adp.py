@@ -38,9 +38,10 @@ from sensorplan.models.errors import InputError, SolverError
 from sensorplan.solvers import adp_functions as fns
 from sensorplan.solvers.adp_problem import SwitchedProblem, from_switched_lq
 
-INITIALISATIONS = ("6.21", "lqr", "zero")
+INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
 CRITIC_TARGETS = ("bootstrap", "backward")
 OPTIMISERS = ("gd", "adam")
+CYCLES = ("appendix-b", "descent")
 
 
 @dataclass(frozen=True)
@@ -59,9 +60,12 @@ class ADPOptions:
     max_cycles : int
     tol : float
         Stop when the relative cost change is below ``tol`` and the modes repeat.
-    init : {"6.21", "lqr", "zero"}
+    init : {"6.21", "lqr", "zero", "constant"}
         Actor initialisation: the dissertation's (6.21), per-mode LQR gains
-        (python-control ``dlqr``, LQ problems only) or zero control.
+        (python-control ``dlqr``, LQ problems only), zero control, or the constant
+        control ``init_control`` in every mode.
+    init_control : tuple of float
+        The control (m,) of ``init="constant"``, inside the bounds ``u_max``.
     share_costate : bool
         Train every critic at every visited state (by (6.10) the costate does not
         depend on the mode); False trains ``NN_lambda^xi`` only where ``xi(k) = xi``.
@@ -84,6 +88,15 @@ class ADPOptions:
         size ``rate`` on the same gradients.
     jit : bool
         JIT-compile the critic and actor updates (C compiler; faster cycles, slower start).
+    cycle : {"appendix-b", "descent"}
+        ``"appendix-b"``: the cycle of Appendix B (``T`` critic and ``M`` actor iterations);
+        ``"descent"``: :class:`sensorplan.solvers.adp_descent.DescentCycle`, the same networks
+        fitted by Levenberg-Marquardt, with the actor step accepted only if the simulated
+        cost (6.17) decreases (Lemma 3); ``T``, ``M``, ``eta``, ``epsilon`` are then unused.
+    descent_step : float
+        Initial step ``alpha`` of the descent cycle.
+    descent_momentum : float
+        Heavy-ball coefficient of the descent cycle (0: plain steps).
     """
 
     critic_hidden: tuple = (30, 30)
@@ -96,6 +109,7 @@ class ADPOptions:
     max_cycles: int = 10
     tol: float = 1e-5
     init: str = "6.21"
+    init_control: tuple = ()
     share_costate: bool = True
     n_init_samples: int = 200
     classifier_iterations: int = 300
@@ -105,8 +119,13 @@ class ADPOptions:
     n_rollouts: int = 1
     exploration: float = 0.2
     optimiser: str = "gd"
+    cycle: str = "appendix-b"
+    descent_step: float = 0.1
+    descent_momentum: float = 0.0
 
     def __post_init__(self):
+        if self.cycle not in CYCLES:
+            raise InputError("cycle", f"expected one of {CYCLES}, got {self.cycle!r}")
         if self.init not in INITIALISATIONS:
             raise InputError("init", f"expected one of {INITIALISATIONS}, got {self.init!r}")
         if self.critic_target not in CRITIC_TARGETS:
@@ -124,10 +143,12 @@ class ADPOptions:
 #: Named settings: ``"dissertation"`` is Section 6.3 / Appendix B as printed (the defaults);
 #: ``"backward-adam"`` is the variant that reaches the chapter-6 optimum in our runs: the critic
 #: fitted to the exact solution of (6.23) (Lemma 1's ``T >> 1`` limit), Adam steps, a smaller
-#: critic rate and ``M = 400`` actor iterations.
+#: critic rate and ``M = 400`` actor iterations; ``"descent"`` is the descent cycle of
+#: :mod:`sensorplan.solvers.adp_descent` (the one that converges on the nonlinear switched sensor).
 PRESETS = {
     "dissertation": {},
     "backward-adam": {"critic_target": "backward", "optimiser": "adam", "eta": 1e-2, "epsilon": 5e-2, "M": 400},
+    "descent": {"cycle": "descent", "critic_target": "backward"},
 }
 
 
@@ -378,7 +399,7 @@ def initial_policy(lq, init: str):
     ``"6.21"``: ``K_nu = (R_nu + B_nu' B_nu)^{-1} B_nu' (I + A_nu)`` as printed;
     ``"lqr"``: the infinite-horizon discrete LQR gain of each mode (python-control ``dlqr``).
     """
-    if init == "zero":
+    if init in ("zero", "constant"):
         return None
     if lq is None:
         raise InputError("init", f"initialisation {init!r} needs a switched LQ problem")
@@ -423,6 +444,18 @@ def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> fns.Scales:
     return fns.Scales(x_scale, lambda_scale, u_scale, curvature)
 
 
+def _output_bias(problem: SwitchedProblem, scales: fns.Scales, control) -> np.ndarray:
+    """The actors' output-layer bias (m,) that makes a zero-output-weight actor return ``control``."""
+    u = np.asarray(control, dtype=float)
+    if u.shape != (problem.n_controls,):
+        raise InputError("init_control", f"expected {problem.n_controls} values, got {u.shape}")
+    if problem.u_max is None:
+        return u / scales.u_scale
+    if np.any(np.abs(u) >= problem.u_max):
+        raise InputError("init_control", "must lie strictly inside the control bounds u_max")
+    return np.arctanh(u / problem.u_max)
+
+
 def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None) -> tuple:
     """Learner and initial weights.
 
@@ -462,6 +495,8 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     fit = fns.regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
+    if options.init == "constant":
+        w.actor[-problem.n_controls:, :] = _output_bias(problem, learner.scales, options.init_control)[:, None]
     learner.fit_mode_actor(w, *learner.greedy_labels(w))
     return learner, w
 
@@ -494,9 +529,14 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     trajectories = [roll] if keep_trajectories else []
     best = (roll, w.copy())
     status = "max_cycles"
+    step = learner.cycle
+    if options.cycle == "descent":
+        from sensorplan.solvers.adp_descent import DescentCycle
+
+        step = DescentCycle(learner, options.descent_step, momentum=options.descent_momentum)
     for cycle in range(1, options.max_cycles + 1):
         previous = roll
-        roll, residual, accuracy = learner.cycle(w, roll)
+        roll, residual, accuracy = step(w, roll)
         history.append(CycleRecord(cycle, roll.cost, roll.modes.tolist(), residual, accuracy))
         if keep_trajectories:
             trajectories.append(roll)

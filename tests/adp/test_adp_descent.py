@@ -1,0 +1,71 @@
+"""The descent cycle of hybrid ADP (solvers/adp_descent.py) on the nonlinear switched sensor."""
+import numpy as np
+import pytest
+
+from sensorplan.models.switched_nonlinear import SwitchedSensor
+from sensorplan.solvers import hybrid_adp as H
+from sensorplan.solvers.adp_descent import DescentCycle, levenberg_marquardt
+from sensorplan.solvers.adp_problem import from_model
+
+SMALL = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_init_samples=60,
+             init_iterations=150, classifier_iterations=100, init="constant", init_control=(0.5, 0.0))
+
+
+@pytest.fixture(scope="module")
+def sensor_learner():
+    problem = from_model(SwitchedSensor(N=8, dt=0.5))
+    learner, w = H.initialise(problem, H.preset("descent", **SMALL), seed=2)
+    return learner, w
+
+
+def test_levenberg_marquardt_fits_the_critic_to_its_targets(sensor_learner):
+    learner, w = sensor_learner
+    cycle = DescentCycle(learner)
+    roll = learner.simulate(w)
+    X, _, _, b, A, _ = learner.critic_inputs(w, [roll])
+    targets = learner.backward_costates(b, A, roll.x[-1]) / learner.scales.lambda_scale[:, None]
+    before = np.sqrt(np.mean((np.asarray(learner.nets.critic.map(learner.problem.N)(X, learner.k, w.critic[:, 0]))
+                              / learner.scales.lambda_scale[:, None] - targets) ** 2))
+    _, after = levenberg_marquardt(cycle.critic_fit, w.critic[:, 0].copy(), X, learner.k, targets)
+    assert after < 1e-3 * before
+
+
+def test_descent_direction_is_the_gradient_of_the_simulated_cost(sensor_learner):
+    """On the modes the policy uses, -h D = L_u + f_u' lambda(k+1) with the fitted critic equals the
+    central-difference derivative of the cost (6.17) in the control at step k (closed loop after k),
+    up to the critic's fit error."""
+    learner, w0 = sensor_learner
+    w = w0.copy()
+    p = learner.problem
+    cycle = DescentCycle(learner)
+    roll = learner.simulate(w)
+    cycle.adapt_critic(w, roll)
+    _, D = cycle.control_targets(w, roll)
+
+    def cost(k0, j, delta):
+        x, total = p.x0.copy(), 0.0
+        for k, mode in enumerate(roll.modes):
+            u = np.asarray(learner.nets.actor(x, k, w.actor[:, mode - 1])).ravel()
+            u[j] += delta if k == k0 else 0.0
+            total += float(p.stage[mode - 1](x, u))
+            x = p.step(mode, x, u)
+        return total + float(p.terminal(x))
+
+    for k in range(p.N):
+        fd = [(cost(k, j, 1e-6) - cost(k, j, -1e-6)) / 2e-6 for j in range(2)]
+        np.testing.assert_allclose(-learner.scales.curvature * D[:, roll.modes[k] - 1, k], fd, rtol=5e-3, atol=1e-4)
+
+
+def test_descent_cycles_never_increase_the_cost_and_improve_it():
+    """Lemma 3 made operational: every cycle's simulated cost (6.17) is at most the previous one, and
+    four cycles cut the cost; the modes are the discrete actor's (re-simulating its weights gives them)."""
+    problem = from_model(SwitchedSensor(N=8, dt=0.5))
+    options = H.preset("descent", **SMALL, max_cycles=4, tol=0.0)
+    result = H.hybrid_adp(problem, options, seed=2)
+    costs = [h.cost for h in result.history]
+    assert all(b <= a for a, b in zip(costs, costs[1:]))
+    assert costs[-1] < 0.9 * costs[0]
+    learner, _ = H.initialise(problem, options, seed=2)
+    again = learner.simulate(result.weights)
+    np.testing.assert_array_equal(again.modes, result.rollout.modes)
+    assert again.cost == pytest.approx(result.rollout.cost, rel=1e-12)
