@@ -6,34 +6,42 @@ and the actors take ``M`` steps of (6.13) with the states and the critic held
 fixed. On a nonlinear problem these steps overshoot (the states and the costates
 move with the policy), so the cost (6.17) need not decrease from one cycle to
 the next. Lemma 3 only promises a non-increasing cost for a small enough rate;
-this module makes that promise operational:
+this cycle makes that promise operational and fast:
 
 1. **critic**: each ``NN_lambda^xi`` is fitted by damped Gauss-Newton
-   (Levenberg-Marquardt) to the exact solution of the DHP recurrence (6.23)
-   along the trajectory, ``lambda(k) = L_x + c_x' L_u + (f_x + f_u c_x)' lambda(k+1)``,
-   ``lambda(N) = dphi/dx`` (6.8), i.e. the ``T >> 1`` limit of B.1 that Lemma 1
-   assumes;
-2. **actors**: at every visited state ``x(k)`` and for every mode ``nu`` the
-   bracket of (6.13), ``G = L_u + f_u' lambda^nu(f_nu(x(k), u), k+1)``, gives a
-   control target ``u - alpha G / h`` (``h``: the control curvature of
-   :class:`~sensorplan.solvers.adp_functions.Scales`), clipped to the control
-   bounds; the actor ``NN_c^nu`` is fitted to these targets by Levenberg-Marquardt.
-   Along the modes the policy uses, ``G`` is the exact gradient of (6.17) with
-   respect to the control at step ``k`` (the closed-loop costate), so for a small
-   ``alpha`` the change is a descent step: (6.13) preconditioned in sample space;
-3. **discrete actor**: ``NN_a`` is refitted to the Hamiltonian minimisers
-   (6.11)-(6.12) of the new networks, as in Appendix B;
-4. **step control**: the new policy is simulated from ``x0``; it is accepted if
-   its cost (6.17) is lower than the current one (trying, in this order, ``NN_a``
-   refitted to the Hamiltonian minimisers, the previous ``NN_a``, and ``NN_a`` refitted
-   to the current mode sequence along the new states), otherwise ``alpha`` is halved and the step retried, up to
-   ``max_backtracks`` times. ``alpha`` doubles after a step accepted at the first try.
+   (Levenberg-Marquardt) to the costates of the trajectory,
+   ``lambda(k) = L_x + f_x' lambda(k+1)``, ``lambda(N) = dphi/dx`` (6.8): the recurrence
+   (6.7) solved exactly along the trajectory (the ``T >> 1`` limit of B.1), without the
+   actor-feedback terms ``c_x' (L_u + f_u' lambda(k+1))``, because step 3 refits the
+   actors so that the new trajectory reproduces a chosen control *sequence*; the
+   feedback terms vanish where (6.5) holds, so the fixed point is that of (6.7);
+2. **gradient**: the bracket of (6.13), ``g(k) = L_u + f_u' lambda^nu(f_nu(x(k), u(k)), k+1)``,
+   on the modes the policy uses is then the gradient of (6.17) with respect to the
+   control at step ``k``; for every other mode it is the one-step rule (6.13);
+3. **actors**: the control sequence moves along ``d = -B g`` (clipped to the bounds),
+   with ``B`` the BFGS inverse-Hessian estimate built from the gradients of successive
+   cycles (reset when the mode sequence changes; ``B = alpha / h`` initially, ``h`` the
+   curvature of :class:`~sensorplan.solvers.adp_functions.Scales`); each ``NN_c^nu`` is
+   fitted by Levenberg-Marquardt to the new controls at the new states where ``nu``
+   is used, and to the one-step targets ``u - alpha g / h`` at the other visited states;
+4. **discrete actor**: ``NN_a`` is refitted to the Hamiltonian minimisers (6.11)-(6.12)
+   of the new networks, as in Appendix B;
+5. **step control**: the new policy is simulated from ``x0``; it is accepted if its
+   cost (6.17) is lower than the current one (trying, in this order, ``NN_a`` refitted
+   to the Hamiltonian minimisers, the previous ``NN_a``, and ``NN_a`` refitted to the
+   current mode sequence along the new states), otherwise the step is halved, up to
+   ``max_backtracks`` times; a cycle that finds no lower cost keeps the policy.
 
-What the learner uses is what Appendix B uses: simulated states, stage costs and
-the AD derivatives of ``f_nu, L_nu, phi`` and of the networks at those states, and
-the simulated cost from ``x0`` (which the cycle of Appendix B records anyway).
-The LM fits are written by hand (a few lines of numpy on the CasADi Jacobians)
-because scipy's ``least_squares`` does not warm-start its damping between calls.
+The gradient steps of (6.13) need a rate below ``2 / lambda_max`` (Remark 3); on the
+nonlinear switched sensor the Hessian of (6.17) in the controls has condition number
+~400, so plain gradient steps take hundreds of cycles, which the secant update avoids.
+
+What the learner uses is what Appendix B uses: simulated states, stage costs, the AD
+derivatives of ``f_nu, L_nu, phi`` and of the networks at those states, and the
+simulated cost from ``x0`` (which the cycle of Appendix B records anyway).
+The LM and BFGS steps are a few lines of numpy on CasADi Jacobians, written by hand
+because the fits are warm-started inside the cycle (scipy's ``least_squares`` and
+``minimize`` restart their damping and Hessian estimates at every call).
 """
 from __future__ import annotations
 
@@ -99,6 +107,17 @@ def control_gradient_function(problem, nets: fns.NetworkFunctions) -> ca.Functio
     return ca.Function("control_gradient", [x, k, Wc, Wl, last], [ca.horzcat(*U), ca.horzcat(*G)]).expand()
 
 
+def trajectory_terms_function(problem) -> ca.Function:
+    """``(X (n, N), U (m, N), onehot (E, N)) -> b (n, N), A (n*n, N)``: ``L_x`` and ``f_x`` (column-major)
+    of the mode used at each step, by AD."""
+    n, m, E = problem.n_states, problem.n_controls, problem.n_modes
+    x, u, onehot = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("onehot", E)
+    L = sum(onehot[e] * problem.stage[e](x, u) for e in range(E))
+    f = sum(onehot[e] * problem.dynamics[e](x, u) for e in range(E))
+    one = ca.Function("trajectory_terms", [x, u, onehot], [ca.gradient(L, x), ca.reshape(ca.jacobian(f, x), n * n, 1)])
+    return one.expand().map(problem.N, "serial")
+
+
 class DescentCycle:
     """The cycle of the module docstring; call it as ``learner.cycle``: ``(w, roll) -> (roll, residual, accuracy)``.
 
@@ -106,60 +125,103 @@ class DescentCycle:
     ----------
     learner : sensorplan.solvers.hybrid_adp.HybridADP
     step : float
-        Initial ``alpha`` (dimensionless: 1 is a Newton step for the curvature ``h``).
-    max_step : float
-        Upper limit of ``alpha``.
+        ``alpha``: the first step and the off-mode steps are ``-alpha g / h`` (1 is a Newton
+        step for the curvature ``h``).
     max_backtracks : int
-        Halvings of ``alpha`` tried per cycle before the cycle keeps the current policy.
+        Halvings of the step tried per cycle before the cycle keeps the current policy.
     saturation : float
         Control targets are clipped to ``saturation * u_max`` (the actors' ``tanh``
         output reaches ``u_max`` only asymptotically), or to the current control if larger.
+
+    Attributes
+    ----------
+    steps : list of float
+        The accepted step length of every cycle (0: no lower cost found).
     """
 
-    def __init__(self, learner, step: float = 0.1, max_step: float = 4.0, max_backtracks: int = 8,
-                 saturation: float = 0.999, momentum: float = 0.0):
+    def __init__(self, learner, step: float = 0.1, max_backtracks: int = 8, saturation: float = 0.999):
         p, nets, scales = learner.problem, learner.nets, learner.scales
-        self.learner, self.alpha, self.max_step = learner, float(step), float(max_step)
+        self.learner, self.alpha = learner, float(step)
         self.max_backtracks, self.saturation = int(max_backtracks), float(saturation)
-        self.momentum, self.last_change = float(momentum), None
         N = p.N
         self.critic_fit = fit_jacobian_function(nets.critic, nets.critic_net.n_weights, p.n_states,
                                                 scales.lambda_scale, N)
         self.u_norm = np.asarray(scales.u_scale if p.u_max is None else p.u_max, dtype=float)
         self.actor_fit = fit_jacobian_function(nets.actor, nets.actor_net.n_weights, p.n_states, self.u_norm, N)
         self.gradient = control_gradient_function(p, nets).map(N, "serial")
+        self.trajectory_terms = trajectory_terms_function(p)
+        self.inverse_hessian, self.previous, self.steps = None, None, []
+
+    def costates(self, roll) -> np.ndarray:
+        """``lambda(k) = L_x + f_x' lambda(k+1)``, ``lambda(N) = dphi/dx`` along ``roll`` (n, N)."""
+        p = self.learner.problem
+        onehot = np.eye(p.n_modes)[roll.modes - 1].T
+        b, A = (np.asarray(v) for v in self.trajectory_terms(roll.x[:-1].T, roll.u.T, onehot))
+        return self.learner.backward_costates(b, A, roll.x[-1])
 
     def adapt_critic(self, w, roll) -> float:
-        """LM fit of every critic to the exact solution of (6.23) along ``roll`` (``share_costate``, (6.10))."""
+        """LM fit of every critic to :meth:`costates` (by (6.10) every mode's critic, ``share_costate``)."""
         learner = self.learner
-        X, _, _, b, A, mask = learner.critic_inputs(w, [roll])
-        targets = learner.backward_costates(b, A, roll.x[-1]) / learner.scales.lambda_scale[:, None]
+        targets = self.costates(roll) / learner.scales.lambda_scale[:, None]
         residuals = []
         for xi in range(learner.problem.n_modes):
-            w.critic[:, xi], res = levenberg_marquardt(self.critic_fit, w.critic[:, xi], X, learner.k, targets)
+            w.critic[:, xi], res = levenberg_marquardt(self.critic_fit, w.critic[:, xi], roll.x[:-1].T,
+                                                       learner.k, targets)
             residuals.append(res)
         return float(max(residuals))
 
-    def control_targets(self, w, roll) -> tuple:
-        """Current controls ``U`` and descent directions ``-G / h`` of every actor, each (m, E, N)."""
+    def control_gradients(self, w, roll) -> tuple:
+        """Every actor's control ``U`` and the bracket ``g`` of (6.13) at the visited states, each (m, E, N)."""
         learner = self.learner
         p = learner.problem
         U, G = (np.asarray(v) for v in self.gradient(roll.x[:-1].T, learner.k, w.actor, w.critic, learner.last))
-        U = U.reshape(p.n_controls, p.n_modes, p.N, order="F")
-        G = G.reshape(p.n_controls, p.n_modes, p.N, order="F")
-        return U, -G / learner.scales.curvature
+        shape = (p.n_controls, p.n_modes, p.N)
+        return U.reshape(shape, order="F"), G.reshape(shape, order="F")
 
-    def fit_actors(self, w, roll, U, D, alpha: float, extra=None) -> None:
+    def clip(self, u, current):
+        """Controls ``u`` (m, N) clipped to ``saturation * u_max``, or to ``|current|`` where that is larger."""
+        u_max = self.learner.problem.u_max
+        if u_max is None:
+            return u
+        bound = np.maximum(self.saturation * u_max[:, None], np.abs(current))
+        return np.clip(u, -bound, bound)
+
+    def direction(self, g: np.ndarray, roll) -> np.ndarray:
+        """``d = -B g`` (N, m) on the controls not pushed against their bound; BFGS update from the last cycle."""
+        h = self.learner.scales.curvature
+        g_flat, u_flat = g.ravel(), roll.u.ravel()
+        if self.previous is not None and np.array_equal(self.previous[2], roll.modes):
+            s, y = u_flat - self.previous[0], g_flat - self.previous[1]
+            if s @ y > 1e-10 * np.linalg.norm(s) * np.linalg.norm(y):
+                if self.inverse_hessian is None:
+                    self.inverse_hessian = (s @ y) / (y @ y) * np.eye(len(s))
+                rho, I = 1.0 / (s @ y), np.eye(len(s))
+                self.inverse_hessian = ((I - rho * np.outer(s, y)) @ self.inverse_hessian @ (I - rho * np.outer(y, s))
+                                        + rho * np.outer(s, s))
+        else:
+            self.inverse_hessian = None
+        self.previous = (u_flat, g_flat, roll.modes.copy())
+        d = -self.alpha * g_flat / h
+        if self.inverse_hessian is not None:
+            at_bound = np.abs(self.clip((roll.u - 1e-3 * np.sign(g)).T, roll.u.T).T - roll.u).ravel() < 1e-12
+            free = ~at_bound
+            quasi_newton = np.zeros_like(g_flat)
+            quasi_newton[free] = -self.inverse_hessian[np.ix_(free, free)] @ g_flat[free]
+            if quasi_newton @ g_flat < 0:
+                d = quasi_newton
+        return d.reshape(roll.u.shape)
+
+    def fit_actors(self, w, roll, U, G, d: np.ndarray, step: float) -> None:
+        """Actors fitted to the moved control sequence at its new states and to the one-step targets elsewhere."""
         learner = self.learner
         p = learner.problem
-        X = roll.x[:-1].T
+        u_new = self.clip((roll.u + step * d).T, roll.u.T).T
+        x_new = p.simulate(roll.modes, u_new)
         for nu in range(p.n_modes):
-            target = U[:, nu] + alpha * D[:, nu]
-            if extra is not None:
-                target = target + extra * (roll.modes - 1 == nu)
-            if p.u_max is not None:
-                bound = np.maximum(self.saturation * p.u_max[:, None], np.abs(U[:, nu]))
-                target = np.clip(target, -bound, bound)
+            used = roll.modes - 1 == nu
+            X = roll.x[:-1].T.copy()
+            target = self.clip(U[:, nu] - step * self.alpha * G[:, nu] / learner.scales.curvature, U[:, nu])
+            X[:, used], target[:, used] = x_new[:-1][used].T, u_new[used].T
             w.actor[:, nu], _ = levenberg_marquardt(self.actor_fit, w.actor[:, nu], X, learner.k,
                                                     target / self.u_norm[:, None])
 
@@ -190,22 +252,18 @@ class DescentCycle:
         yield learner.simulate(w), accuracy
 
     def __call__(self, w, roll) -> tuple:
-        learner = self.learner
         residual = self.adapt_critic(w, roll)
-        U, D = self.control_targets(w, roll)
-        start = w.copy()
-        for attempt in range(self.max_backtracks + 1):
-            heavy_ball = self.momentum * self.last_change if attempt == 0 and self.last_change is not None else None
-            self.fit_actors(w, roll, U, D, self.alpha, heavy_ball)
+        U, G = self.control_gradients(w, roll)
+        g = np.stack([G[:, mode - 1, k] for k, mode in enumerate(roll.modes)])  # (N, m) on the modes used
+        d = self.direction(g, roll)
+        start, step = w.copy(), 1.0
+        for _ in range(self.max_backtracks + 1):
+            self.fit_actors(w, roll, U, G, d, step)
             for candidate, accuracy in self.mode_candidates(w, roll):
                 if candidate.cost < roll.cost:
-                    if attempt == 0:
-                        self.alpha = min(2 * self.alpha, self.max_step)
-                    same = np.array_equal(candidate.modes, roll.modes)
-                    self.last_change = (candidate.u - roll.u).T if same else None
+                    self.steps.append(step)
                     return candidate, residual, accuracy
             w.actor, w.mode = start.actor.copy(), start.mode.copy()
-            if heavy_ball is None:
-                self.alpha /= 2
-        self.last_change = None
+            step /= 2
+        self.steps.append(0.0)
         return roll, residual, float("nan")

@@ -91,12 +91,11 @@ class ADPOptions:
     cycle : {"appendix-b", "descent"}
         ``"appendix-b"``: the cycle of Appendix B (``T`` critic and ``M`` actor iterations);
         ``"descent"``: :class:`sensorplan.solvers.adp_descent.DescentCycle`, the same networks
-        fitted by Levenberg-Marquardt, with the actor step accepted only if the simulated
-        cost (6.17) decreases (Lemma 3); ``T``, ``M``, ``eta``, ``epsilon`` are then unused.
+        fitted by Levenberg-Marquardt, quasi-Newton steps on the (6.13) gradients, accepted
+        only if the simulated cost (6.17) decreases (Lemma 3); ``T``, ``M``, ``eta``,
+        ``epsilon``, ``critic_target`` and ``optimiser`` are then unused.
     descent_step : float
-        Initial step ``alpha`` of the descent cycle.
-    descent_momentum : float
-        Heavy-ball coefficient of the descent cycle (0: plain steps).
+        ``alpha`` of the descent cycle (first and off-mode steps ``-alpha g / h``).
     """
 
     critic_hidden: tuple = (30, 30)
@@ -121,7 +120,6 @@ class ADPOptions:
     optimiser: str = "gd"
     cycle: str = "appendix-b"
     descent_step: float = 0.1
-    descent_momentum: float = 0.0
 
     def __post_init__(self):
         if self.cycle not in CYCLES:
@@ -148,7 +146,7 @@ class ADPOptions:
 PRESETS = {
     "dissertation": {},
     "backward-adam": {"critic_target": "backward", "optimiser": "adam", "eta": 1e-2, "epsilon": 5e-2, "M": 400},
-    "descent": {"cycle": "descent", "critic_target": "backward"},
+    "descent": {"cycle": "descent", "max_cycles": 40},
 }
 
 
@@ -533,7 +531,7 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     if options.cycle == "descent":
         from sensorplan.solvers.adp_descent import DescentCycle
 
-        step = DescentCycle(learner, options.descent_step, momentum=options.descent_momentum)
+        step = DescentCycle(learner, options.descent_step)
     for cycle in range(1, options.max_cycles + 1):
         previous = roll
         roll, residual, accuracy = step(w, roll)
