@@ -30,7 +30,8 @@ this cycle makes that promise operational and fast:
    cost (6.17) is lower than the current one (trying, in this order, ``NN_a`` refitted
    to the Hamiltonian minimisers, the previous ``NN_a``, and ``NN_a`` refitted to the
    current mode sequence along the new states), otherwise the step is halved, up to
-   ``max_backtracks`` times; a cycle that finds no lower cost keeps the policy.
+   ``max_backtracks`` times, and then the gradient step ``-alpha g / h`` is tried the
+   same way (and ``B`` restarted); a cycle that finds no lower cost keeps the policy.
 
 The gradient steps of (6.13) need a rate below ``2 / lambda_max`` (Remark 3); on the
 nonlinear switched sensor the Hessian of (6.17) in the controls has condition number
@@ -186,8 +187,10 @@ class DescentCycle:
         bound = np.maximum(self.saturation * u_max[:, None], np.abs(current))
         return np.clip(u, -bound, bound)
 
-    def direction(self, g: np.ndarray, roll) -> np.ndarray:
-        """``d = -B g`` (N, m) on the controls not pushed against their bound; BFGS update from the last cycle."""
+    def directions(self, g: np.ndarray, roll) -> list:
+        """Search directions (N, m): the quasi-Newton ``-B g`` on the controls not pushed against their
+        bound (if ``B`` exists and it descends), then the gradient step ``-alpha g / h``. Updates ``B`` by
+        BFGS from the last cycle's controls and gradients when the mode sequence is unchanged."""
         h = self.learner.scales.curvature
         g_flat, u_flat = g.ravel(), roll.u.ravel()
         if self.previous is not None and np.array_equal(self.previous[2], roll.modes):
@@ -201,15 +204,16 @@ class DescentCycle:
         else:
             self.inverse_hessian = None
         self.previous = (u_flat, g_flat, roll.modes.copy())
-        d = -self.alpha * g_flat / h
+        out = []
         if self.inverse_hessian is not None:
             at_bound = np.abs(self.clip((roll.u - 1e-3 * np.sign(g)).T, roll.u.T).T - roll.u).ravel() < 1e-12
             free = ~at_bound
             quasi_newton = np.zeros_like(g_flat)
             quasi_newton[free] = -self.inverse_hessian[np.ix_(free, free)] @ g_flat[free]
             if quasi_newton @ g_flat < 0:
-                d = quasi_newton
-        return d.reshape(roll.u.shape)
+                out.append(quasi_newton.reshape(roll.u.shape))
+        out.append(-self.alpha * g / h)
+        return out
 
     def fit_actors(self, w, roll, U, G, d: np.ndarray, step: float) -> None:
         """Actors fitted to the moved control sequence at its new states and to the one-step targets elsewhere."""
@@ -255,15 +259,17 @@ class DescentCycle:
         residual = self.adapt_critic(w, roll)
         U, G = self.control_gradients(w, roll)
         g = np.stack([G[:, mode - 1, k] for k, mode in enumerate(roll.modes)])  # (N, m) on the modes used
-        d = self.direction(g, roll)
-        start, step = w.copy(), 1.0
-        for _ in range(self.max_backtracks + 1):
-            self.fit_actors(w, roll, U, G, d, step)
-            for candidate, accuracy in self.mode_candidates(w, roll):
-                if candidate.cost < roll.cost:
-                    self.steps.append(step)
-                    return candidate, residual, accuracy
-            w.actor, w.mode = start.actor.copy(), start.mode.copy()
-            step /= 2
+        start = w.copy()
+        for d in self.directions(g, roll):
+            step = 1.0
+            for _ in range(self.max_backtracks + 1):
+                self.fit_actors(w, roll, U, G, d, step)
+                for candidate, accuracy in self.mode_candidates(w, roll):
+                    if candidate.cost < roll.cost:
+                        self.steps.append(step)
+                        return candidate, residual, accuracy
+                w.actor, w.mode = start.actor.copy(), start.mode.copy()
+                step /= 2
+            self.inverse_hessian = None  # the secant model failed: restart it from the gradient step
         self.steps.append(0.0)
         return roll, residual, float("nan")

@@ -1,7 +1,11 @@
-"""Study ``hybrid-adp``: hybrid ADP (Section 6.2, App. B) on the chapter-6 switched LQ example.
+"""Study ``hybrid-adp``: hybrid ADP (Section 6.2, App. B) on the chapter-6 switched LQ example and a nonlinear switched sensor.
 
 Swept: learning rate (``eta = epsilon``), critic width, the learner variant and
-the horizon; replicates are seeds. ``variant = "dissertation"`` is Appendix B as
+the horizon; replicates are seeds. The ``problem`` axis adds the nonlinear
+switched sensor (:mod:`sensorplan.models.switched_nonlinear`, N = 20), solved
+by the descent cycle (:mod:`sensorplan.solvers.adp_descent`, preset
+``"descent"``) and judged against bonmin (the best multiple-shooting solution
+over modes); it runs only at the first value of the other axes. ``variant = "dissertation"`` is Appendix B as
 printed (bootstrapped DHP critic target, plain gradient steps, one trajectory
 per cycle); ``"backward-adam"`` uses the exact solution of (6.23) as critic
 target (the T >> 1 limit of Lemma 1), Adam steps (critic rate 1e-2; the swept
@@ -23,7 +27,9 @@ from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 
 MAX_CYCLES = 10
-VARIANTS = tuple(PRESETS)
+VARIANTS = ("dissertation", "backward-adam")
+PROBLEMS = ("chapter6", "sensor")
+SENSOR_CYCLES = 40
 
 
 @lru_cache(maxsize=8)
@@ -65,6 +71,8 @@ def run(point, seed) -> dict:
     from sensorplan.studies.blas import single_threaded_blas
 
     single_threaded_blas()
+    if point.get("problem", "chapter6") == "sensor":
+        return run_sensor(point, seed)
     horizon = int(point["horizon"])
     optimum, optimal_modes = reference(horizon)
     result = solve_switched_lq_adp(chapter6_example(N=horizon), options_for(point), seed=int(seed))
@@ -87,12 +95,71 @@ def run(point, seed) -> dict:
     return row
 
 
+@lru_cache(maxsize=4)
+def sensor_reference(horizon: int):
+    """Bonmin's solution (cost, 1-based modes) of the sensor of :func:`_sensor_model`."""
+    from sensorplan.solvers.switched_reference import minlp
+
+    sol = minlp(_sensor_model(horizon))
+    return float(sol.cost), tuple(int(m) for m in sol.modes)
+
+
+def _sensor_model(horizon: int):
+    from sensorplan.models.switched_nonlinear import SwitchedSensor
+
+    return SwitchedSensor() if horizon >= 100 else SwitchedSensor(N=8, dt=0.5)
+
+
+def _is_sensor_point(point) -> bool:
+    """The sensor runs once per grid: at the first variant, learning rate and critic width of the grid."""
+    return (point["variant"] == "dissertation" and np.isclose(float(point["learning_rate"]), 5e-2)
+            and int(point["critic_width"]) == 30)
+
+
+def run_sensor(point, seed) -> dict:
+    """Hybrid ADP (preset ``"descent"``, actors started at ``u = (0.5, 0)``) on the nonlinear switched
+    sensor: N = 20 for the full grid (horizon 100), N = 8 with small networks for the quick grid."""
+    from sensorplan.solvers.adp_problem import from_model
+    from sensorplan.solvers.hybrid_adp import hybrid_adp, preset
+
+    if not _is_sensor_point(point):
+        return {"skipped": True}
+    horizon = int(point["horizon"])
+    quick = horizon < 100
+    optimum, optimal_modes = sensor_reference(horizon)
+    size = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_init_samples=60,
+                init_iterations=150, classifier_iterations=100) if quick else {}
+    cycles = int(point.get("max_cycles", MAX_CYCLES)) if quick else SENSOR_CYCLES
+    options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=1e-6)
+    result = hybrid_adp(from_model(_sensor_model(horizon)), options, seed=int(seed))
+    costs = np.array([h.cost for h in result.history])
+    gaps = costs / optimum - 1
+    return {
+        "skipped": False,
+        "optimum": optimum,
+        "final_cost": float(costs[-1]),
+        "final_gap": float(gaps[-1]),
+        "best_gap": float(np.min(gaps)),
+        "monotone": bool(np.all(np.diff(costs) <= 0)),
+        "switch_error": instant_error(result.rollout.modes, optimal_modes),
+        "modes": "".join(str(int(m)) for m in result.rollout.modes),
+        "cycles": int(result.cycles),
+        "diverged": bool(result.status == "diverged"),
+        "arrays": {"cost_per_cycle": costs},
+    }
+
+
 def _numbers(values) -> list:
     """JSON-safe list: non-finite entries (never reached, unmatched switch counts) become None."""
     return [float(v) if np.isfinite(v) else None for v in values]
 
 
+def _lq_rows(results: pd.DataFrame) -> pd.DataFrame:
+    return results[results["problem"] == "chapter6"] if "problem" in results else results
+
+
 def _default_rows(results: pd.DataFrame) -> pd.DataFrame:
+    results = _lq_rows(results)
     rows = results[(results["variant"] == "dissertation") & np.isclose(results["learning_rate"], 5e-2)
                    & (results["critic_width"] == 30)]
     return rows if len(rows) else results[results["variant"] == "dissertation"]
@@ -122,13 +189,28 @@ def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult:
 
 def claim_divergence(results: pd.DataFrame) -> ClaimResult:
     """Remark 3: above 2/((L1 L2 + L3) L4) convergence is lost; the largest rate should diverge or stall."""
-    rows = results[results["variant"] == "dissertation"]
+    rows = _lq_rows(results)
+    rows = rows[rows["variant"] == "dissertation"]
     top = rows[rows["learning_rate"] == rows["learning_rate"].max()]
     bad = (top["diverged"] | (top["final_gap"] > top["gap_c0"])).astype(bool)
     k, n = int(bad.sum()), len(top)
     return ClaimResult("the largest learning rate diverges or ends worse than the initial policy", n > 0 and k >= 0.5 * n,
                        "fraction of runs at the largest rate that diverge or end worse", k / max(n, 1), wilson_interval(k, n)[1],
                        {"learning_rate": float(top["learning_rate"].max()) if n else None})
+
+
+def claim_nonlinear(results: pd.DataFrame) -> ClaimResult:
+    """Ours (issue): on the nonlinear switched sensor the ADP cost is within 2% of the best multiple shooting."""
+    rows = results[(results["problem"] == "sensor") & ~results["skipped"].astype(bool)] if "problem" in results \
+        else results.iloc[:0]
+    ok = (rows["final_gap"] <= 0.02) & rows["monotone"].astype(bool)
+    k, n = int(ok.sum()), len(rows)
+    return ClaimResult("hybrid ADP (descent cycle) ends within 2% of bonmin's cost on the nonlinear switched sensor, "
+                       "with a cost that never increases from cycle to cycle",
+                       n > 0 and k >= 0.8 * n, "fraction of seeds within 2%", k / max(n, 1), wilson_interval(k, n)[1],
+                       {"n_seeds": n, "optimum": float(rows["optimum"].iloc[0]) if n else None,
+                        "final_gap": _numbers(rows["final_gap"]), "cycles": [int(c) for c in rows["cycles"]],
+                        "modes": list(rows["modes"]), "switch_error": _numbers(rows["switch_error"])})
 
 
 def plot_costs(results: pd.DataFrame, figures_dir) -> list:
@@ -169,9 +251,9 @@ STUDY = Study(
     name="hybrid-adp",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
     grid={"horizon": [100], "variant": list(VARIANTS), "learning_rate": [5e-3, 5e-2, 0.5, 5.0],
-          "critic_width": [10, 30]},
+          "critic_width": [10, 30], "problem": list(PROBLEMS)},
     quick_grid={"horizon": [20], "variant": ["dissertation"], "learning_rate": [5e-2, 50.0],
-                "critic_width": [30], "max_cycles": [3]},
+                "critic_width": [30], "max_cycles": [3], "problem": list(PROBLEMS)},
     run=run,
     replicates=10,
     quick_replicates=1,
@@ -179,7 +261,9 @@ STUDY = Study(
         Claim("The cost converges to the SDRE optimum within five cycles", "Fig. 6.3", claim_fig_6_3),
         Claim("Within 1% in 10 cycles for >= 8/10 seeds, switching instants within 2 steps", "ours", claim_ten_cycles),
         Claim("Learning rates above 2/((L1 L2 + L3) L4) lose convergence", "Remark 3", claim_divergence),
+        Claim("On the nonlinear switched sensor the ADP cost is within 2% of the best multiple shooting", "ours",
+              claim_nonlinear),
     ),
     plots=(plot_costs, plot_trajectories),
-    version="1",
+    version="2",
 )

@@ -30,35 +30,46 @@ def test_levenberg_marquardt_fits_the_critic_to_its_targets(sensor_learner):
     assert after < 1e-3 * before
 
 
-def test_descent_direction_is_the_gradient_of_the_simulated_cost(sensor_learner):
-    """On the modes the policy uses, -h D = L_u + f_u' lambda(k+1) with the fitted critic equals the
-    central-difference derivative of the cost (6.17) in the control at step k (closed loop after k),
-    up to the critic's fit error."""
+def test_actor_bracket_is_the_gradient_of_the_simulated_cost(sensor_learner):
+    """On the modes the policy uses, the bracket of (6.13) ``L_u + f_u' lambda(k+1)`` with the critic fitted
+    to the trajectory's costates is the central-difference derivative of the cost (6.17) in the control at
+    step k (the other controls of the sequence held), up to the critic's fit error."""
     learner, w0 = sensor_learner
     w = w0.copy()
     p = learner.problem
     cycle = DescentCycle(learner)
     roll = learner.simulate(w)
     cycle.adapt_critic(w, roll)
-    _, D = cycle.control_targets(w, roll)
+    _, G = cycle.control_gradients(w, roll)
 
-    def cost(k0, j, delta):
-        x, total = p.x0.copy(), 0.0
-        for k, mode in enumerate(roll.modes):
-            u = np.asarray(learner.nets.actor(x, k, w.actor[:, mode - 1])).ravel()
-            u[j] += delta if k == k0 else 0.0
-            total += float(p.stage[mode - 1](x, u))
-            x = p.step(mode, x, u)
-        return total + float(p.terminal(x))
+    def cost(k, j, delta):
+        u = roll.u.copy()
+        u[k, j] += delta
+        return p.cost(roll.modes, u)
 
     for k in range(p.N):
         fd = [(cost(k, j, 1e-6) - cost(k, j, -1e-6)) / 2e-6 for j in range(2)]
-        np.testing.assert_allclose(-learner.scales.curvature * D[:, roll.modes[k] - 1, k], fd, rtol=5e-3, atol=1e-4)
+        np.testing.assert_allclose(G[:, roll.modes[k] - 1, k], fd, rtol=5e-3, atol=1e-4)
+
+
+def test_costates_solve_the_adjoint_recurrence(sensor_learner):
+    """The critic targets: lambda(k) = L_x + f_x' lambda(k+1), lambda(N) = dphi/dx (6.8); lambda(0) is the
+    derivative of the cost (6.17) in x0 with the control sequence held (central differences)."""
+    learner, w = sensor_learner
+    p = learner.problem
+    roll = learner.simulate(w)
+    lam = DescentCycle(learner).costates(roll)
+
+    def cost(x0):
+        return p.cost(roll.modes, roll.u, x0)
+
+    fd = [(cost(p.x0 + e) - cost(p.x0 - e)) / 2e-6 for e in 1e-6 * np.eye(p.n_states)]
+    np.testing.assert_allclose(lam[:, 0], fd, rtol=1e-5, atol=1e-8)
 
 
 def test_descent_cycles_never_increase_the_cost_and_improve_it():
     """Lemma 3 made operational: every cycle's simulated cost (6.17) is at most the previous one, and
-    four cycles cut the cost; the modes are the discrete actor's (re-simulating its weights gives them)."""
+    four cycles cut it by 10 %; the modes are the discrete actor's (re-simulating its weights gives them)."""
     problem = from_model(SwitchedSensor(N=8, dt=0.5))
     options = H.preset("descent", **SMALL, max_cycles=4, tol=0.0)
     result = H.hybrid_adp(problem, options, seed=2)
