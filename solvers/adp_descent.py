@@ -40,9 +40,10 @@ nonlinear switched sensor the Hessian of (6.17) in the controls has condition nu
 What the learner uses is what Appendix B uses: simulated states, stage costs, the AD
 derivatives of ``f_nu, L_nu, phi`` and of the networks at those states, and the
 simulated cost from ``x0`` (which the cycle of Appendix B records anyway).
-The LM and BFGS steps are a few lines of numpy on CasADi Jacobians, written by hand
-because the fits are warm-started inside the cycle (scipy's ``least_squares`` and
-``minimize`` restart their damping and Hessian estimates at every call).
+The LM and BFGS steps are a few lines of numpy on CasADi Jacobians, written by hand:
+scipy's ``least_squares(method="lm")`` needs at least as many residuals as weights
+(here 60 residuals, 1203 critic weights), and the secant update spans cycles rather
+than one ``minimize`` call.
 """
 from __future__ import annotations
 

@@ -124,6 +124,8 @@ class ADPOptions:
     def __post_init__(self):
         if self.cycle not in CYCLES:
             raise InputError("cycle", f"expected one of {CYCLES}, got {self.cycle!r}")
+        if self.cycle == "descent" and self.n_rollouts != 1:
+            raise InputError("n_rollouts", "the descent cycle learns from the one trajectory from x0")
         if self.init not in INITIALISATIONS:
             raise InputError("init", f"expected one of {INITIALISATIONS}, got {self.init!r}")
         if self.critic_target not in CRITIC_TARGETS:
@@ -475,6 +477,8 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     times = rng.integers(0, problem.N, size=S).astype(float)
     learner = HybridADP(problem, options, _scales(problem, samples, gains), seed)
     nets = learner.nets
+    if options.init == "constant":
+        bias = _output_bias(problem, learner.scales, options.init_control)
 
     w = Weights(np.column_stack([nets.critic_net.initial_weights(rng) for _ in range(E)]),
                 np.column_stack([nets.actor_net.initial_weights(rng, 0.0 if gains is None else 1.0)
@@ -494,7 +498,7 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
-        w.actor[-problem.n_controls:, :] = _output_bias(problem, learner.scales, options.init_control)[:, None]
+        w.actor[-problem.n_controls:, :] = bias[:, None]
     learner.fit_mode_actor(w, *learner.greedy_labels(w))
     return learner, w
 

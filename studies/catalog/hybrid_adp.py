@@ -130,7 +130,7 @@ def run_sensor(point, seed) -> dict:
     size = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_init_samples=60,
                 init_iterations=150, classifier_iterations=100) if quick else {}
     cycles = int(point.get("max_cycles", MAX_CYCLES)) if quick else SENSOR_CYCLES
-    options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=1e-6)
+    options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=0.0)
     result = hybrid_adp(from_model(_sensor_model(horizon)), options, seed=int(seed))
     costs = np.array([h.cost for h in result.history])
     gaps = costs / optimum - 1

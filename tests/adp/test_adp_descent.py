@@ -80,3 +80,34 @@ def test_descent_cycles_never_increase_the_cost_and_improve_it():
     again = learner.simulate(result.weights)
     np.testing.assert_array_equal(again.modes, result.rollout.modes)
     assert again.cost == pytest.approx(result.rollout.cost, rel=1e-12)
+
+
+def test_study_sensor_rows_and_claim():
+    """The hybrid-adp study's sensor rows: run once per grid (other points skipped), monotone cost,
+    gap against bonmin; the nonlinear claim reads them."""
+    import pandas as pd
+
+    from sensorplan.studies.catalog import hybrid_adp as study
+
+    point = {"horizon": 20, "variant": "dissertation", "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2,
+             "problem": "sensor"}
+    assert study.run({**point, "learning_rate": 50.0}, 1) == {"skipped": True}
+    row = study.run(point, 1)
+    assert row["monotone"] and row["cycles"] == 2 and len(row["arrays"]["cost_per_cycle"]) == 3
+    assert row["final_gap"] >= -1e-6  # bonmin's cost is the reference optimum
+    frame = pd.DataFrame([{**point, **{k: v for k, v in row.items() if k != "arrays"}},
+                          {**point, "learning_rate": 50.0, "skipped": True}])
+    claim = study.claim_nonlinear(frame)
+    assert claim.details["n_seeds"] == 1
+    assert claim.reproduced == (row["final_gap"] <= 0.02)
+
+
+def test_bad_descent_options_raise_input_error():
+    from sensorplan.models.errors import InputError
+
+    with pytest.raises(InputError, match="cycle"):
+        H.ADPOptions(cycle="newton")
+    with pytest.raises(InputError, match="n_rollouts"):
+        H.ADPOptions(cycle="descent", n_rollouts=2)
+    with pytest.raises(InputError, match="init_control"):
+        H.initialise(from_model(SwitchedSensor(N=4)), H.ADPOptions(init="constant", init_control=(2.0, 0.0)), 0)

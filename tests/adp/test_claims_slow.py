@@ -31,8 +31,8 @@ def test_default_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not reproduced: ADP ends far above the multiple-shooting optimum")
-def test_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_problem():
+@pytest.mark.xfail(strict=True, reason="Appendix B as printed: ADP ends far above the multiple-shooting optimum")
+def test_appendix_b_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_problem():
     model = SwitchedSensor()
     reference = minlp(model)
     result = hybrid_adp(from_model(model), ADPOptions(init="zero", max_cycles=10, tol=0.0), seed=0)
@@ -52,3 +52,19 @@ def test_backward_adam_variant_within_one_percent_in_ten_cycles_for_8_of_10_seed
         result = solve_switched_lq_adp(lq, preset("backward-adam", max_cycles=10, tol=0.0, jit=True), seed)
         within += min(h.cost for h in result.history) <= 1.01 * exact.cost
     assert within >= 8
+
+
+@pytest.mark.slow
+def test_descent_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_problem():
+    """The descent cycle (solvers/adp_descent.py), seeds 0-2, 40 cycles: the cost never increases and ends
+    within 2% of bonmin's (= exhaustive multiple shooting's) 2.145682."""
+    from sensorplan.solvers.hybrid_adp import preset
+
+    model = SwitchedSensor()
+    reference = minlp(model)
+    for seed in range(3):
+        options = preset("descent", init="constant", init_control=(0.5, 0.0), tol=0.0)
+        result = hybrid_adp(from_model(model), options, seed=seed)
+        costs = [h.cost for h in result.history]
+        assert all(b <= a for a, b in zip(costs, costs[1:]))
+        assert result.rollout.cost <= 1.02 * reference.cost, (seed, result.rollout.cost, result.rollout.modes)
