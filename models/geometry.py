@@ -242,6 +242,42 @@ def target_goal(target: Polygon, robot: Robot, x_from, workspace: Workspace | No
     return TargetGoal(beta, centre, radius, piece)
 
 
+def dilation_scale(slice_: Polygon, xi, radius: float, margin: float) -> float:
+    """Scale factor ``delta_r`` (4.26) of the geometric dilatation of a C-target slice.
+
+    ``delta_r = (r_i - C) / max_{x in PT_i} ||x - xi_i||`` with ``C in (0, r_i)`` chosen by the
+    user. The print's denominator is ``max ||h_i||``; read as the radius of ``PT_i`` about
+    ``xi_i`` (``docs/deviations.md``, Chapter 4.4), it makes ``CT'_i`` lie inside the disc of
+    radius ``r_i - C`` about ``xi_i``, hence inside the inscribed circle and ``PT_i``.
+
+    Parameters
+    ----------
+    slice_ : Polygon
+        ``PT_i``, the C-target slice at the goal heading (m).
+    xi : array_like, shape (2,)
+        Centre ``xi_i`` of its inscribed circle (m).
+    radius : float
+        Radius ``r_i`` of the inscribed circle (m).
+    margin : float
+        ``C`` (m), ``0 < C < r_i``.
+    """
+    if not 0.0 < margin < radius:
+        raise InputError("margin", f"C must lie in (0, r_i) = (0, {radius:.4g}), got {margin}")
+    extent = float(np.max(np.linalg.norm(shapely.get_coordinates(slice_) - np.asarray(xi, float), axis=1)))
+    return (radius - margin) / extent
+
+
+def dilated_c_target(goal: TargetGoal, margin: float) -> Polygon:
+    """Slice of the dilated C-target ``CT'_i`` (4.25): ``{delta_r (x' - xi_i) + xi_i, x' in PT_i}``.
+
+    The homothety of ``PT_i`` about ``xi_i`` with the ratio ``delta_r`` of (4.26) (a shrinking:
+    ``delta_r < 1``), by :func:`shapely.affinity.scale`. ``theta`` is free in (4.25), so the
+    set in ``q`` is this slice times ``[0, 2 pi)``. ``margin`` is ``C`` (m).
+    """
+    delta = dilation_scale(goal.slice, goal.xi, goal.radius, margin)
+    return affinity.scale(goal.slice, delta, delta, origin=(float(goal.xi[0]), float(goal.xi[1])))
+
+
 # ---------------------------------------------------------------------------
 # random workspaces (5.1)
 # ---------------------------------------------------------------------------

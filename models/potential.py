@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import shapely
 from shapely import Point
 from shapely.ops import nearest_points
 
@@ -100,6 +101,53 @@ def polygon_distance(p, vertices: np.ndarray):
     return out
 
 
+def convex_polygon_distance(p, vertices, n_vertices: int):
+    """Distance from ``p`` to a convex polygon, zero inside (symbolic; the distance to ``CT'_i``).
+
+    ``vertices`` (2 n_vertices,) are counter-clockwise ``[x1, y1, x2, y2, ...]``, padded by
+    repeating a vertex (:func:`pack_convex_polygon`). Outside it is the minimum over edges of
+    the clamped point-segment distance; inside (every edge has ``p`` on its left) it is 0. A
+    polygon of zero area (all vertices equal: a point) is never "inside", so the distance is
+    ``||p - v||``. The square of the distance is C^1 (its gradient ``2 (p - P(p))``, P the
+    projection), so the potential (4.11) built on it is C^1.
+    """
+    verts = [vertices[2 * m:2 * m + 2] for m in range(n_vertices)]
+    dist, inside, area = None, 1, 0
+    for m in range(n_vertices):
+        a, b = verts[m], verts[(m + 1) % n_vertices]
+        e = b - a
+        length2 = ca.dot(e, e)
+        t = ca.fmin(1, ca.fmax(0, ca.dot(p - a, e) / ca.fmax(length2, 1e-12)))
+        dm = ca.norm_2(p - a - t * e)
+        dist = dm if dist is None else ca.fmin(dist, dm)
+        cross = e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0])
+        inside = ca.logic_and(inside, ca.logic_or(cross >= 0, length2 <= 1e-18))
+        area = area + a[0] * b[1] - b[0] * a[1]
+    return ca.if_else(ca.logic_and(inside, area > 1e-12), 0, dist)
+
+
+def pack_convex_polygon(shape, n_vertices: int) -> np.ndarray:
+    """Counter-clockwise vertices (2 n_vertices,) of the convex hull of ``shape`` for
+    :func:`convex_polygon_distance`, padded by repeating the last vertex.
+
+    A hull with more than ``n_vertices`` vertices keeps a subset of them (Douglas-Peucker
+    simplification of the hull), whose hull lies inside the original one. A point (or any
+    shape of zero area) packs as that point repeated.
+    """
+    hull = shape.convex_hull
+    if hull.geom_type != "Polygon" or hull.area <= 1e-12:
+        v = np.asarray(hull.centroid.coords)[:1]
+    else:
+        tol = 1e-9
+        while len(hull.exterior.coords) - 1 > n_vertices:
+            hull = hull.simplify(tol).convex_hull
+            tol *= 2
+        v = np.asarray(shapely.orient_polygons(hull).exterior.coords)[:-1]
+    out = np.repeat(v[-1:], n_vertices, axis=0)
+    out[:len(v)] = v
+    return out.ravel()
+
+
 def _barrier(varrho, d0):
     """``1/2 (1/varrho - 1/d0)^2`` for ``varrho <= d0``, else 0 (C^1 at ``d0``)."""
     return ca.if_else(varrho <= d0, 0.5 * (1 / varrho - 1 / d0) ** 2, 0)
@@ -143,16 +191,24 @@ def potential_expression(q, xi, V, active, others, workspace: Workspace, robot: 
     return potential_from_distances(q, xi, V, active, others, varrhos, robot, params)
 
 
-def potential_from_distances(q, xi, V, active, others, varrhos, robot: Robot, params: PotentialParameters):
-    """Symbolic ``U(q)`` (4.9)-(4.15) given the C-obstacle distances ``varrhos`` (4.13)."""
+def potential_from_distances(q, xi, V, active, others, varrhos, robot: Robot, params: PotentialParameters,
+                             rho2=None, clearance=None):
+    """Symbolic ``U(q)`` (4.9)-(4.15) given the C-obstacle distances ``varrhos`` (4.13).
+
+    ``rho2`` (optional, list of M expressions) replaces the squared target distances
+    ``||xi_i - x||^2`` of (4.21), e.g. by the squared distance to the dilated C-target
+    ``CT'_i`` (4.25) inside a cylinder. ``clearance`` (optional, R entries) is an extra
+    clearance (m) kept from each other robot: ``varrho_j = ||x - x_j|| - 2 r - clearance_j``
+    in (4.15) (0: the printed barrier).
+    """
     x = q[:2]
     p = params
     M = V.numel()
     u_att = 1
     for i in range(M):
         scale = 1 if p.normalise else p.eta1 * p.sigma * V[i] ** p.b  # normalise: U_trg / saturation
-        rho2 = ca.sumsqr(x - xi[2 * i:2 * i + 2])
-        u_trg = scale * (1 - ca.exp(-rho2 / (2 * p.sigma * V[i] ** p.b)))  # (4.11)
+        rho2_i = ca.sumsqr(x - xi[2 * i:2 * i + 2]) if rho2 is None else rho2[i]
+        u_trg = scale * (1 - ca.exp(-rho2_i / (2 * p.sigma * V[i] ** p.b)))  # (4.11)
         u_att = u_att * (active[i] * u_trg + (1 - active[i]) * scale)  # (4.10)
     barrier = 0
     for varrho in varrhos:
@@ -160,6 +216,8 @@ def potential_from_distances(q, xi, V, active, others, varrhos, robot: Robot, pa
     u_rob = 0
     for j in range(others.numel() // 2):
         varrho = ca.norm_2(x - others[2 * j:2 * j + 2]) - 2 * robot.radius
+        if clearance is not None:
+            varrho = varrho - clearance[j]
         u_rob = u_rob + p.eta3 * _barrier(varrho, p.d0)  # (4.15)
     return p.gain * (u_att * (1 + barrier) + u_rob)  # (4.9), (4.12)
 
@@ -231,13 +289,17 @@ def information_potential(workspace: Workspace, robot: Robot | None = None,
 
 
 def closed_form_gradient(q, xi, V, active, others, workspace: Workspace, robot: Robot,
-                         params: PotentialParameters) -> np.ndarray:
+                         params: PotentialParameters, dilated=None, clearance=None) -> np.ndarray:
     """``grad U(q)`` by the closed form (4.16)-(4.19), shape (3,).
 
     Written independently of the CasADi model: the closest obstacle points come from
     shapely. The sign of the obstacle term is corrected: ``grad U_obs^l = -F_l v_l`` with
     ``F_l >= 0`` of (4.19) and ``v_l`` pointing away from ``CB_l`` (the print adds
     ``+F_l v_l``, which would attract the robot to the obstacle).
+    ``dilated`` (optional) maps a target index ``i`` to the polygon ``CT'_i`` (4.25): its
+    ``rho_i`` is then the distance to that polygon (0 inside) and ``rho_i n_i = x - P_i(x)``
+    with ``P_i(x)`` the closest point of ``CT'_i`` (shapely). ``clearance`` (optional, one
+    entry per other robot) is the extra clearance of (4.15) (see :func:`potential_from_distances`).
     """
     p = params
     x = np.asarray(q, float)[:2]
@@ -246,6 +308,9 @@ def closed_form_gradient(q, xi, V, active, others, workspace: Workspace, robot: 
     active = np.asarray(active, float)
     s = p.sigma * V ** p.b
     diff = x - xi
+    for i, polygon in (dilated or {}).items():
+        inside = polygon.covers(Point(x))
+        diff[i] = 0.0 if inside else x - np.asarray(nearest_points(polygon, Point(x))[0].coords[0])
     rho = np.linalg.norm(diff, axis=1)
     expo = np.exp(-rho ** 2 / (2 * s))
     u_trg = active * p.eta1 * s * (1 - expo) + (1 - active) * p.eta1 * s
@@ -275,22 +340,24 @@ def closed_form_gradient(q, xi, V, active, others, workspace: Workspace, robot: 
     if p.normalise:  # U_att divided by the product of the saturations (a positive constant)
         grad /= float(np.prod(p.eta1 * s))
     others = np.asarray(others, float).reshape(-1, 2)
-    for xj in others:
+    extra = np.zeros(len(others)) if clearance is None else np.asarray(clearance, float)
+    for xj, c in zip(others, extra):
         dist = np.linalg.norm(x - xj)
-        d = dist - 2 * robot.radius
+        d = dist - 2 * robot.radius - c
         if d <= p.d0:
             grad -= p.eta3 * (1 / d - 1 / p.d0) * (x - xj) / dist / d ** 2  # (4.16), last term
     return p.gain * np.array([grad[0], grad[1], 0.0])
 
 
 def classical_potential(q, xi, active, others, varrhos, robot: Robot, params: PotentialParameters,
-                        zeta: float = 0.05, d_star: float = 10.0):
+                        zeta: float = 0.05, d_star: float = 10.0, clearance=None):
     """Classical potential field (the PF baseline of 5.1), symbolic.
 
     Superposition of the attractions of every active goal centre (quadratic within
     ``d_star``, conic beyond; Khatib 1986, Latombe 1991), additive repulsion
     ``1/2 eta2 (1/varrho - 1/d0)^2`` of every obstacle within ``d0`` and (4.15) of the other
-    robots; information values are ignored. Scaled by ``params.gain`` like (4.9).
+    robots (with the optional extra ``clearance`` per robot); information values are ignored.
+    Scaled by ``params.gain`` like (4.9).
     """
     x = q[:2]
     p = params
@@ -304,5 +371,7 @@ def classical_potential(q, xi, active, others, varrhos, robot: Robot, params: Po
         u_rep = u_rep + p.eta2 * _barrier(varrho, p.d0)
     for j in range(others.numel() // 2):
         varrho = ca.norm_2(x - others[2 * j:2 * j + 2]) - 2 * robot.radius
+        if clearance is not None:
+            varrho = varrho - clearance[j]
         u_rep = u_rep + p.eta3 * _barrier(varrho, p.d0)
     return p.gain * (u_att + u_rep)

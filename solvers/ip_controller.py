@@ -11,7 +11,10 @@ Far from every goal (``||xi_i - x|| > epsilon``) the controller is (4.22)
 with ``alpha = atan2(-dU/dy, -dU/dx)`` (4.23 corrected, NOTES) and ``alphadot`` (4.24).
 Inside the cylinder of the nearest goal it switches to (4.27)
 
-    a = -kp S(q)^T grad U - k1 v,  w = k0 (beta_i - theta).
+    a = -kp S(q)^T grad U' - k1 v,  w = k0 (beta_i - theta),
+
+where ``U'`` is the potential with the distance to that target measured to the dilated
+C-target ``CT'_i`` (4.25)-(4.26) (zero inside it) instead of to ``xi_i``.
 
 Angle differences are wrapped to (-pi, pi] by ``atan2(sin, cos)`` (smooth away from pi).
 The bounds of 5.1 (``|a| < 5``, ``|v| < 2``, ``|w| < pi/10``) saturate the controls and
@@ -34,9 +37,10 @@ from shapely import Point
 
 from sensorplan.models import unicycle
 from sensorplan.models.errors import InputError, SolverError
-from sensorplan.models.geometry import Robot, Workspace, in_c_target, target_goal
-from sensorplan.models.potential import (PotentialParameters, classical_potential, pack_obstacles,
-                                         potential_from_distances, slot_distances)
+from sensorplan.models.geometry import Robot, TargetGoal, Workspace, dilated_c_target, in_c_target, target_goal
+from sensorplan.models.potential import (PotentialParameters, classical_potential, convex_polygon_distance,
+                                         pack_convex_polygon, pack_obstacles, potential_from_distances,
+                                         slot_distances)
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,10 @@ class Gains:
     The controller switches to (4.27) when ``||xi_i - x|| <= epsilon`` and back to (4.22)
     only when ``||xi_i - x|| > epsilon_exit`` (hysteresis; ``epsilon < epsilon_exit < r_i``
     keeps the robot in the C-target slice, the set ``Omega_r`` of the proof).
+
+    ``dilation`` is ``kappa`` in ``C = max(kappa r_i, r_i - epsilon)``, the user constant
+    ``C in (0, r_i)`` of (4.26): the dilated C-target ``CT'_i`` then lies within
+    ``min((1 - kappa) r_i, epsilon)`` of ``xi_i``, inside the inscribed circle and the cylinder.
     """
 
     k0: float = 2.0
@@ -53,6 +61,7 @@ class Gains:
     kp: float = 0.5
     epsilon: float = 0.3
     epsilon_exit: float = 0.6
+    dilation: float = 0.5
 
     def __post_init__(self):
         for name in ("k0", "k1", "kp", "epsilon", "epsilon_exit"):
@@ -60,6 +69,12 @@ class Gains:
                 raise InputError(name, f"must be positive, got {getattr(self, name)}")
         if self.epsilon_exit < self.epsilon:
             raise InputError("epsilon_exit", "must be >= epsilon")
+        if not 0.0 < self.dilation < 1.0:
+            raise InputError("dilation", f"kappa must lie in (0, 1), got {self.dilation}")
+
+    def dilation_margin(self, radius: float) -> float:
+        """``C`` of (4.26) for an inscribed circle of radius ``r_i`` (m): ``max(kappa r_i, r_i - epsilon)``."""
+        return max(self.dilation * radius, radius - self.epsilon)
 
 
 @dataclass(frozen=True)
@@ -110,11 +125,14 @@ def _clip(value, bound):
 class ClosedLoop:
     """CasADi functions of the closed loop of one robot (workspace-independent).
 
-    Common inputs ``(chi, xi, beta, V, active, others, slots, size, was_near)``: the state
-    (4,), goal centres (2M,) and headings (M,), information values (M,), active flags (M,),
-    positions of the other robots (2R,), the obstacles near the robot packed by
-    :func:`~sensorplan.models.potential.pack_obstacles`, the workspace size (2,), and the
-    previous mode (1 near, 0 far; the switch has hysteresis).
+    Common inputs ``(chi, xi, beta, V, active, others, slots, size, was_near, dilated,
+    clearance)``: the state (4,), goal centres (2M,) and headings (M,), information values
+    (M,), active flags (M,), positions of the other robots (2R,), the obstacles near the robot
+    packed by :func:`~sensorplan.models.potential.pack_obstacles`, the workspace size (2,), the
+    previous mode (1 near, 0 far; the switch has hysteresis), the dilated C-target
+    ``[i, vertices (2 n_dilated,)]`` whose distance replaces ``||xi_i - x||`` in the near mode
+    (4.25)-(4.27) (``i = -1``: none; see :func:`dilated_input`), and an extra clearance (m) from
+    each other robot in (4.15) (R,).
 
     ``rhs -> (chidot, u, mode, lyap, lyap_dot, rho)``: ``mode`` is 0 far (4.22) and 1 near
     (4.27), ``lyap``/``lyap_dot`` the Lyapunov function (4.30) or (4.34) of the active mode
@@ -123,8 +141,8 @@ class ClosedLoop:
     computed at ``chi`` and held over ``dt`` while RK4 integrates the unicycle (a 1/dt Hz
     sampled-data controller); the speed bound is enforced on ``chi_next``.
     ``derivatives(chi, xi, V, active, others, slots, size) -> (U, grad (3,), hess (2, 2), alpha,
-    alpha_dot, alpha_dot_ad)``: ``alpha_dot`` is (4.24), ``alpha_dot_ad`` the AD directional
-    derivative of (4.23) along the unicycle velocity of ``chi``.
+    alpha_dot, alpha_dot_ad)`` (far-mode potential, no extra clearance): ``alpha_dot`` is (4.24),
+    ``alpha_dot_ad`` the AD directional derivative of (4.23) along the unicycle velocity of ``chi``.
     """
 
     rhs: ca.Function
@@ -134,6 +152,7 @@ class ClosedLoop:
     n_others: int
     n_slots: int
     n_vertices: int
+    n_dilated: int
     robot: Robot
     params: PotentialParameters
     gains: Gains
@@ -143,11 +162,13 @@ class ClosedLoop:
 @lru_cache(maxsize=32)
 def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParameters = PotentialParameters(),
                 gains: Gains = Gains(), bounds: Bounds = Bounds(), n_others: int = 0, n_slots: int = 5,
-                n_vertices: int = 6, kind: str = "information") -> ClosedLoop:
+                n_vertices: int = 6, kind: str = "information", n_dilated: int = 12) -> ClosedLoop:
     """Build (and cache) the switched closed loop (4.22)-(4.27) for ``n_targets`` targets.
 
     ``kind="classical"`` swaps the information potential for the classical potential field
-    of the PF baseline (:func:`~sensorplan.models.potential.classical_potential`).
+    of the PF baseline (:func:`~sensorplan.models.potential.classical_potential`; its goals are
+    points, so the near mode ignores the dilated C-target). ``n_dilated`` is the number of
+    vertices of the packed ``CT'_i``.
     """
     if kind not in ("information", "classical"):
         raise InputError("kind", f"unknown potential {kind!r}; use 'information' or 'classical'")
@@ -162,15 +183,25 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     others = ca.SX.sym("others", 2 * n_others)
     slots = ca.SX.sym("slots", 2 * n_slots * n_vertices)
     size = ca.SX.sym("size", 2)
+    dilated = ca.SX.sym("dilated", 1 + 2 * n_dilated)
+    clearance = ca.SX.sym("clearance", n_others)
     q = chi[:3]
     theta, v = chi[2], chi[3]
     varrhos = slot_distances(q[:2], slots, n_slots, n_vertices, size, robot, params.walls)
     if kind == "information":
-        U = potential_from_distances(q, xi, V, active, others, varrhos, robot, params)
+        U = potential_from_distances(q, xi, V, active, others, varrhos, robot, params, clearance=clearance)
+        # (4.25)-(4.27): in the cylinder the distance to target dilated[0] is taken to CT'_i
+        d_ct = convex_polygon_distance(q[:2], dilated[1:], n_dilated)
+        rho2 = [ca.if_else(dilated[0] == i, d_ct ** 2, ca.sumsqr(q[:2] - xi[2 * i:2 * i + 2])) for i in range(M)]
+        U_near = potential_from_distances(q, xi, V, active, others, varrhos, robot, params, rho2=rho2,
+                                          clearance=clearance)
     else:
-        U = classical_potential(q, xi, active, others, varrhos, robot, params) + 0 * ca.sum1(V)
+        U = classical_potential(q, xi, active, others, varrhos, robot, params, clearance=clearance) \
+            + 0 * ca.sum1(V) + 0 * ca.sum1(dilated)
+        U_near = U
     Hx, gx = ca.hessian(U, q[:2])  # U does not depend on theta (disc robot, 4.31)
     g = ca.vertcat(gx, 0)
+    g_near = ca.vertcat(ca.gradient(U_near, q[:2]), 0)
 
     # nearest active goal: ||h|| of (4.20)-(4.21) measured to the goal centre xi_i
     big = 1e9
@@ -189,7 +220,7 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     alpha_dot = alpha_dot_expression(gx, Hx, xdot, ydot)
     e_far = wrap(alpha - theta)
     e_near = wrap(beta_near - theta)
-    a = ca.if_else(near, -gains.kp * ca.dot(S, g), -ca.dot(S, g)) - gains.k1 * v
+    a = ca.if_else(near, -gains.kp * ca.dot(S, g_near), -ca.dot(S, g)) - gains.k1 * v
     w = ca.if_else(near, gains.k0 * e_near, alpha_dot + gains.k0 * e_far)
     a = _clip(a, bounds.a_max)
     w = _clip(w, bounds.w_max)
@@ -200,12 +231,12 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     chidot = unicycle.ode_rhs(chi, u)
 
     lyap_far = U + 0.5 * v ** 2 + 0.5 * e_far ** 2  # (4.30)
-    lyap_near = gains.kp * U + 0.5 * v ** 2 + 0.5 * e_near ** 2  # (4.34)
+    lyap_near = gains.kp * U_near + 0.5 * v ** 2 + 0.5 * e_near ** 2  # (4.34)
     lyap = ca.if_else(near, lyap_near, lyap_far)
     lyap_dot = ca.if_else(near, ca.dot(ca.gradient(lyap_near, chi), chidot),
                           ca.dot(ca.gradient(lyap_far, chi), chidot))
-    params_in = [xi, beta, V, active, others, slots, size, was_near]
-    names = ["xi", "beta", "V", "active", "others", "slots", "size", "was_near"]
+    params_in = [xi, beta, V, active, others, slots, size, was_near, dilated, clearance]
+    names = ["xi", "beta", "V", "active", "others", "slots", "size", "was_near", "dilated", "clearance"]
     rhs = ca.Function("ip_closed_loop", [chi, *params_in],
                       [chidot, u, ca.if_else(near, 1, 0), lyap, lyap_dot, rho_near],
                       ["chi", *names], ["chidot", "u", "mode", "lyap", "lyap_dot", "rho"])
@@ -225,11 +256,13 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     step = ca.Function("ip_step", [chi, dt, *params_in], [plant(chi, outs[1], dt), *outs[1:]],
                        ["chi", "dt", *names], ["chi_next", "u", "mode", "lyap", "lyap_dot", "rho"])
     alpha_dot_ad = ca.jtimes(alpha, chi, ca.vertcat(xdot, ydot, 0, 0))  # d alpha/dt by AD
-    derivatives = ca.Function("ip_potential", [chi, *params_in[:1], *params_in[2:7]],
-                              [U, g, Hx, alpha, alpha_dot, alpha_dot_ad],
+    far_outputs = ca.substitute([U, g, Hx, alpha, alpha_dot, alpha_dot_ad], [clearance, dilated],
+                                [ca.SX.zeros(n_others), ca.SX.zeros(dilated.numel())])
+    derivatives = ca.Function("ip_potential", [chi, *params_in[:1], *params_in[2:7]], far_outputs,
                               ["chi", names[0], *names[2:7]],
                               ["U", "grad", "hess", "alpha", "alpha_dot", "alpha_dot_ad"])
-    return ClosedLoop(rhs, step, derivatives, M, n_others, n_slots, n_vertices, robot, params, gains, bounds)
+    return ClosedLoop(rhs, step, derivatives, M, n_others, n_slots, n_vertices, n_dilated, robot, params,
+                      gains, bounds)
 
 
 def closed_loop_for(workspace: Workspace, n_robots: int = 1, **options) -> ClosedLoop:
@@ -323,47 +356,99 @@ class Trajectory:
 
 def goals_from(workspace: Workspace, robot: Robot, x_from) -> tuple[np.ndarray, np.ndarray]:
     """Goal centres ``xi`` (2M,) and headings ``beta`` (M,) of every target seen from ``x_from``."""
-    goals = [target_goal(t, robot, x_from, workspace) for t in workspace.targets]
+    return _centres_headings([target_goal(t, robot, x_from, workspace) for t in workspace.targets])
+
+
+def _centres_headings(goals: list[TargetGoal]) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([g.xi for g in goals]), np.array([g.beta for g in goals])
 
 
+def pack_dilated(goals: list[TargetGoal], gains: Gains, n_dilated: int) -> np.ndarray:
+    """Packed ``CT'_i`` (4.25)-(4.26) of every goal, (M, 2 n_dilated), with ``C`` from
+    :meth:`Gains.dilation_margin` (a goal whose inscribed circle is degenerate keeps its point ``xi_i``)."""
+    out = []
+    for g in goals:
+        if g.radius > 1e-9:
+            shape = dilated_c_target(g, gains.dilation_margin(g.radius))
+        else:
+            shape = Point(g.xi)
+        out.append(pack_convex_polygon(shape, n_dilated))
+    return np.array(out).reshape(len(goals), 2 * n_dilated)
+
+
+def dilated_input(x, xi, active, packed, n_dilated: int) -> np.ndarray:
+    """The ``dilated`` input of :class:`ClosedLoop`: ``[i, CT'_i vertices]`` of the active goal
+    nearest to ``x`` (the one whose cylinder the near mode (4.27) uses), or ``[-1, 0...]``."""
+    if packed is None or not np.any(np.asarray(active) > 0.5):
+        return np.r_[-1.0, np.zeros(2 * n_dilated)]
+    d = np.linalg.norm(np.asarray(xi, float).reshape(-1, 2) - np.asarray(x)[:2], axis=1)
+    d[np.asarray(active) <= 0.5] = np.inf
+    i = int(np.argmin(d))
+    return np.r_[float(i), packed[i]]
+
+
+def yield_clearances(r: int, n_robots: int, clearance: float) -> np.ndarray:
+    """Extra clearance (4.15) robot ``r`` keeps from each other robot: ``clearance`` from every
+    robot of lower index (which has the right of way), 0 from the others."""
+    return np.array([clearance if j < r else 0.0 for j in range(n_robots) if j != r])
+
+
 def simulate(loop: ClosedLoop, workspace: Workspace, chi0, t_final: float = 20.0, dt: float = 0.05,
-             xi=None, beta=None, active=None, measure: bool = True, stop_when_measured: bool = False
-             ) -> Trajectory:
+             xi=None, beta=None, active=None, measure: bool = True, stop_when_measured: bool = False,
+             standing=None) -> Trajectory:
     """Simulate one robot under the switched controller with RK4 from ``chi0`` (5.1: ``tf = 20 s``).
 
     With ``measure`` a target is classified (and switched off in the potential) the first
     time the FOV intersects it (Def. 1); the goals are then recomputed from the current
-    position. ``stop_when_measured`` ends the run at the first measurement.
+    position. ``stop_when_measured`` ends the run at the first measurement. ``standing``
+    (K, 2) are robots waiting in place, repelling by (4.15) (``loop`` built with
+    ``n_others = K``).
     """
     return simulate_team(loop, workspace, [chi0], t_final, dt, xi=None if xi is None else [xi],
                          beta=None if beta is None else [beta], active=active, measure=measure,
-                         stop_when_measured=stop_when_measured)[0]
+                         stop_when_measured=stop_when_measured, standing=standing)[0]
 
 
 def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float = 20.0, dt: float = 0.05,
                   xi=None, beta=None, active=None, measure: bool = True, stop_when_measured: bool = False,
-                  assigned=None) -> list[Trajectory]:
+                  assigned=None, yield_clearance: float = 0.0, standing=None) -> list[Trajectory]:
     """Simulate several robots at once; each sees the others as moving obstacles (4.15).
 
     ``assigned[r]`` (optional) lists the targets robot ``r`` is attracted by (5.1, Fig. 5.1);
     by default every robot is attracted by every unclassified target, and a target
-    classified by one robot is switched off for all.
+    classified by one robot is switched off for all. ``yield_clearance`` (m) is a right-of-way
+    rule: robot ``r`` keeps this much extra clearance from robots ``0..r-1`` in (4.15), so of
+    two robots meeting head on the one of higher index gives way (0: the printed barrier).
+    Goals computed here come with their dilated C-targets (4.25) for the near mode; goals
+    passed as ``xi``, ``beta`` are points. ``standing`` (K, 2) are further robots that wait in
+    place (e.g. while one robot escapes a local minimum): every simulated robot is repelled by
+    them through (4.15); ``loop`` is then built for ``n_others = R - 1 + K``.
     """
     robot = loop.robot
     if dt <= 0 or t_final <= 0:
         raise InputError("dt", "time step and horizon must be positive")
     R = len(chi0s)
-    if loop.n_others != R - 1:
-        raise InputError("chi0s", f"closed loop built for {loop.n_others + 1} robots, got {R}")
+    standing = np.zeros((0, 2)) if standing is None else np.asarray(standing, float).reshape(-1, 2)
+    if loop.n_others != R - 1 + len(standing):
+        raise InputError("chi0s", f"closed loop built for {loop.n_others} other robots, got {R - 1} moving "
+                                  f"and {len(standing)} standing")
     if len(workspace.targets) != loop.n_targets:
         raise InputError("workspace", f"closed loop built for {loop.n_targets} targets")
     chis = [np.asarray(c, float).copy() for c in chi0s]
     for c in chis:
         if c.shape != (4,):
             raise InputError("chi0", f"state must be [x, y, theta, v], got shape {c.shape}")
+    if not (np.isfinite(yield_clearance) and yield_clearance >= 0):
+        raise InputError("yield_clearance", f"must be finite and >= 0, got {yield_clearance}")
     M = loop.n_targets
-    goals = [goals_from(workspace, robot, c[:2]) for c in chis] if xi is None else list(zip(xi, beta))
+    nd = loop.n_dilated
+
+    def plan(c):  # goal centres, headings and packed CT'_i seen from position c
+        found = [target_goal(t, robot, c[:2], workspace) for t in workspace.targets]
+        return (*_centres_headings(found), pack_dilated(found, loop.gains, nd))
+
+    goals = [plan(c) for c in chis] if xi is None else [(x, b, None) for x, b in zip(xi, beta)]
+    extra = [np.r_[yield_clearances(r, R, yield_clearance), np.zeros(len(standing))] for r in range(R)]
     unclassified = np.ones(M) if active is None else np.asarray(active, float).copy()
     mask = [np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
             for r in range(R)]
@@ -379,10 +464,10 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
     for k in range(n + 1):
         args = []
         for r in range(R):
-            others = np.concatenate([chis[j][:2] for j in range(R) if j != r]) if R > 1 else np.zeros(0)
+            others = np.concatenate([chis[j][:2] for j in range(R) if j != r] + [standing.ravel()])
             act = unclassified * mask[r]
             args.append((goals[r][0], goals[r][1], workspace.values, act, others, slots.near(chis[r]), size,
-                         modes[r]))
+                         modes[r], dilated_input(chis[r], goals[r][0], act, goals[r][2], nd), extra[r]))
         outs = [None] * R
         for r in range(R):
             if done[r]:
@@ -409,11 +494,13 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
         if k == n or all(done):
             break
         if replan:  # goals and the potential change: recompute this step's controls
-            goals = [goals_from(workspace, robot, c[:2]) for c in chis]
+            goals = [plan(c) for c in chis]
             for r in range(R):
                 if not done[r]:
                     modes[r] = 0.0
-                    args[r] = (goals[r][0], goals[r][1], args[r][2], unclassified * mask[r], *args[r][4:7], 0.0)
+                    act = unclassified * mask[r]
+                    args[r] = (goals[r][0], goals[r][1], args[r][2], act, *args[r][4:7], 0.0,
+                               dilated_input(chis[r], goals[r][0], act, goals[r][2], nd), extra[r])
                     outs[r] = loop.step(chis[r], dt, *args[r])
         for r in range(R):
             if not done[r]:

@@ -67,11 +67,13 @@ class SamplingGrid:
 
 
 def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=None, resolution: float = 0.25,
-                  margin: float = 0.1, params=None, temperature: float | None = None) -> SamplingGrid:
+                  margin: float = 0.1, params=None, temperature: float | None = None, others=None) -> SamplingGrid:
     """Tabulate ``f_q ∝ exp(-U / temperature)`` (4.29) on the free part of ``Q = centre ± half_width``.
 
     The default ``temperature`` is ``params.gain``: the toolkit's potential is ``gain`` times
-    the printed one, so this is exactly (4.29) applied to the printed potential.
+    the printed one, so this is exactly (4.29) applied to the printed potential. ``others``
+    (K, 2) are robots standing still: ``U`` includes their barrier (4.15) and cells that
+    collide with them are not free.
     """
     loop_params = params or ip.PotentialParameters()
     temperature = loop_params.gain if temperature is None else float(temperature)
@@ -83,7 +85,8 @@ def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=No
     region = shapely.box(*lo, *hi).buffer(loop_params.d0 + 1.0)
     nearby = tuple(o for o in workspace.obstacles if o.intersects(region))
     local = Workspace(workspace.width, workspace.height, workspace.targets, nearby, workspace.values)
-    model = information_potential(local, params=loop_params)
+    others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
+    model = information_potential(local, params=loop_params, n_others=len(others))
     workspace = local
     xs = np.arange(lo[0] + resolution / 2, hi[0], resolution)
     ys = np.arange(lo[1] + resolution / 2, hi[1], resolution)
@@ -94,6 +97,8 @@ def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=No
     geoms = shapely.points(pts)
     for o in workspace.obstacles:
         free &= shapely.distance(o, geoms) > r
+    for xj in others:
+        free &= np.linalg.norm(pts - xj, axis=1) > model.robot.radius + r
     pts = pts[free]
     if len(pts) == 0:
         raise InputError("Q", "the sampling region has no free configuration")
@@ -102,7 +107,7 @@ def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=No
     batch = model.value.map(len(pts))
     U = np.asarray(batch(np.column_stack([pts, np.zeros(len(pts))]).T, np.tile(np.asarray(xi)[:, None], len(pts)),
                          np.tile(workspace.values[:, None], len(pts)), np.tile(active[:, None], len(pts)),
-                         ca.DM(0, len(pts)))).ravel()
+                         np.tile(others.reshape(-1, 1), len(pts)))).ravel()
     weights = np.exp(-(U - U.min()) / temperature)  # normalisation of (4.29) cancels the shift
     return SamplingGrid(pts, weights / weights.sum(), U, resolution)
 
@@ -124,25 +129,31 @@ class Roadmap:
         return nx.shortest_path(self.graph, 0, goal, weight="length")
 
 
-def local_planner(workspace: Workspace, n_vertices: int | None = None, n_slots: int | None = None):
-    """The switched controller driving to one milestone (a single-goal potential with obstacles)."""
+def local_planner(workspace: Workspace, n_vertices: int | None = None, n_slots: int | None = None,
+                  n_others: int = 0):
+    """The switched controller driving to one milestone (a single-goal potential with obstacles),
+    repelled by ``n_others`` other robots (4.15)."""
     n_vertices = n_vertices or max([len(o.exterior.coords) - 1 for o in workspace.obstacles] + [3])
     n_slots = min(5, len(workspace.obstacles)) if n_slots is None else n_slots
-    return ip.closed_loop(1, n_slots=n_slots, n_vertices=n_vertices)
+    return ip.closed_loop(1, n_slots=n_slots, n_vertices=n_vertices, n_others=n_others)
 
 
 def connect(planner: ip.ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max: float = 15.0,
-            value: float = 0.3) -> ip.Trajectory | None:
+            value: float = 0.3, others=None) -> ip.Trajectory | None:
     """Local planner: drive from ``start_chi`` to milestone ``goal_q`` with the switched controller.
 
-    Returns the trajectory if the robot enters the goal cylinder without collision, else None.
+    ``others`` (K, 2) are robots waiting in place: the planner (built with ``n_others = K``) is
+    repelled by them (4.15) and a leg that touches one is rejected. Returns the trajectory if
+    the robot enters the goal cylinder without collision, else None.
     """
     single = Workspace(workspace.width, workspace.height, (Point(goal_q[:2]).buffer(0.1),), workspace.obstacles,
                        np.array([value]))
     xi = np.asarray(goal_q[:2], float)
     beta = np.array([goal_q[2]])
+    others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
     try:
-        tr = ip.simulate(planner, single, start_chi, t_final=t_max, xi=xi, beta=beta, measure=False)
+        tr = ip.simulate(planner, single, start_chi, t_final=t_max, xi=xi, beta=beta, measure=False,
+                         standing=others)
     except ip.SolverError:
         return None
     hit = np.flatnonzero(tr.mode > 0)
@@ -150,6 +161,8 @@ def connect(planner: ip.ClosedLoop, workspace: Workspace, start_chi, goal_q, t_m
         return None
     k = hit[0]
     r = planner.robot.radius
+    if len(others) and np.min(np.linalg.norm(tr.chi[:k + 1, None, :2] - others[None], axis=2)) <= 2 * r:
+        return None
     for chi in tr.chi[:k + 1]:
         p = Point(chi[:2])
         if any(o.distance(p) <= r for o in workspace.obstacles):
@@ -159,13 +172,16 @@ def connect(planner: ip.ClosedLoop, workspace: Workspace, start_chi, goal_q, t_m
 
 
 def build_roadmap(workspace: Workspace, chi_trapped, grid: SamplingGrid, rng: np.random.Generator,
-                  n_milestones: int = 20, max_link: float = 12.0, planner=None) -> Roadmap:
+                  n_milestones: int = 20, max_link: float = 12.0, planner=None, others=None) -> Roadmap:
     """Grow the local roadmap from the local minimum (Fig. 4.4).
 
     At each round every milestone still in ``M`` is tried from its nearest node of ``G``
     (within ``max_link`` m); reachable ones join ``G``. Stops when a round adds nothing.
+    ``others`` (K, 2) are the other robots, waiting in place during the escape: the local
+    planner is repelled by them (4.15) and legs that touch them are rejected.
     """
-    planner = planner or local_planner(workspace)
+    others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
+    planner = planner or local_planner(workspace, n_others=len(others))
     sampled = grid.sample(rng, n_milestones)
     milestones = np.vstack([np.asarray(chi_trapped)[:3], sampled])
     U = np.concatenate([[np.inf], _potential_at(grid, sampled[:, :2])])
@@ -186,7 +202,7 @@ def build_roadmap(workspace: Workspace, chi_trapped, grid: SamplingGrid, rng: np
             if d[order[0]] > max_link or (n, m) in tried:
                 continue
             tried.add((n, m))
-            tr = connect(planner, workspace, states[n], milestones[m])
+            tr = connect(planner, workspace, states[n], milestones[m], others=others)
             if tr is None:
                 continue
             G.add_edge(n, m, length=tr.distance)

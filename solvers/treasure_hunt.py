@@ -20,9 +20,9 @@ but any robot whose FOV meets an unclassified target measures it (switched off f
 IP and PF simulate the three robots together, each seeing the others as moving obstacles
 (4.15) (:func:`~sensorplan.solvers.ip_controller.simulate_team`), in chunks of ``chunk`` s.
 After a chunk an IP robot that is trapped (less than ``trap_tolerance`` m of progress in
-4 s, far mode) escapes with the information roadmap, at most ``max_escapes`` times; the
-roadmap's local planner is the single-robot controller, so during an escape the other robots
-wait (each robot keeps its own clock of ``horizon`` s). RRT, IRD and CD plan each robot
+4 s, far mode) escapes with the information roadmap, at most ``max_escapes`` times; during an
+escape the other robots wait in place and repel the escaping robot's local planner and
+sampling density through (4.15) (each robot keeps its own clock of ``horizon`` s). RRT, IRD and CD plan each robot
 alone. The IP potential uses ``sigma = 60`` (:data:`IP_PARAMETERS`).
 """
 from __future__ import annotations
@@ -148,8 +148,10 @@ def run_potential_team(scenario: Scenario, horizon: float, kind: str, rng: np.ra
                 mask = np.zeros(len(ws.targets))
                 mask[scenario.assigned[r]] = unclassified[scenario.assigned[r]]
                 xi, _ = ip.goals_from(ws, loop.robot, chis[r][:2])
-                grid = rm.sampling_grid(ws, chis[r], 12.0, xi, active=mask, params=loop.params, resolution=0.5)
-                roadmap = rm.build_roadmap(ws, chis[r], grid, rng, n_milestones=12)
+                others = np.array([chis[j][:2] for j in range(N_ROBOTS) if j != r])
+                grid = rm.sampling_grid(ws, chis[r], 12.0, xi, active=mask, params=loop.params, resolution=0.5,
+                                        others=others)
+                roadmap = rm.build_roadmap(ws, chis[r], grid, rng, n_milestones=12, others=others)
                 path = roadmap.escape_path()
                 for a, b in zip(path[:-1], path[1:]):
                     leg = roadmap.edges.get((a, b)) or roadmap.edges[(b, a)]

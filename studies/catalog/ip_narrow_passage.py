@@ -4,8 +4,19 @@ Two rectangular obstacles leave a passage of width ``gap`` m (robots are 1 m dis
 barrier (4.14) acts within d0 = 2 m of the walls). Target T1 is left and T2 right of the
 passage; robot 1 starts right and is assigned T1, robot 2 starts left and is assigned T2,
 so they meet inside the passage. Starts are perturbed by up to 0.5 m per replicate. The
-robots see each other as moving obstacles (4.15). Measured: both targets measured, the
-smallest robot-robot and robot-obstacle clearances, and time to measure.
+robots see each other as moving obstacles (4.15); ``rule`` is ``printed`` (the symmetric
+barrier (4.15)) or ``yield`` (right of way: robot 2 keeps an extra clearance of
+``YIELD_CLEARANCE`` m from robot 1 in (4.15), so it gives way). Measured within ``T_FINAL`` s:
+both targets measured, the smallest robot-robot and robot-obstacle clearances, and the time
+until both are measured.
+
+Why the printed barrier stalls at 5 m: a robot on the centre line of a passage of width
+``g`` is ``g/2 - r`` from each wall, inside the wall barrier (4.14) whenever
+``g < 2 (r + d0) = 5 m``, and two robots side by side are inside each other's barrier (4.15)
+unless their centres are ``2 r + d0 = 3 m`` apart, so passing side by side with no barrier
+needs ``g >= 2 (r + d0) + 2 r + d0 = 8 m``. At 5 m the symmetric head-on meeting is a slowly
+unstable equilibrium of the two-robot potential: one robot is eventually pushed back out of
+the passage, and both turn around at ``|w| < pi/10`` rad/s (10 s per half turn).
 """
 from __future__ import annotations
 
@@ -14,6 +25,7 @@ import numpy as np
 import pandas as pd
 from shapely import Point
 
+from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot
 from sensorplan.solvers import ip_controller as ip
 from sensorplan.solvers import ip_scenarios as sc
@@ -21,7 +33,12 @@ from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
 
-T_FINAL = 60.0
+T_FINAL = 120.0
+#: the time the printed study used; the fraction measured by then is reported too
+T_SHORT = 60.0
+#: extra clearance (m) the yielding robot keeps from the one with the right of way: one robot radius
+YIELD_CLEARANCE = 0.5
+RULES = ("printed", "yield")
 
 
 def simulate_point(point, seed):
@@ -29,7 +46,12 @@ def simulate_point(point, seed):
     ws, starts = sc.narrow_passage(float(point["gap"]))
     starts = starts + np.c_[rng.uniform(-0.5, 0.5, (2, 2)), np.zeros((2, 2))]
     loop = ip.closed_loop_for(ws, n_robots=2)
-    return ws, ip.simulate_team(loop, ws, starts, t_final=T_FINAL, assigned=[[0], [1]])
+    rule = str(point.get("rule", "yield"))
+    if rule not in RULES:
+        raise InputError("rule", f"unknown rule {rule!r}; use one of {RULES}")
+    clearance = YIELD_CLEARANCE if rule == "yield" else 0.0
+    return ws, ip.simulate_team(loop, ws, starts, t_final=T_FINAL, assigned=[[0], [1]],
+                                yield_clearance=clearance)
 
 
 def run(point, seed):
@@ -47,14 +69,20 @@ def run(point, seed):
 
 def _claim(results: pd.DataFrame) -> list[ClaimResult]:
     out = []
-    for gap, g in results.groupby("gap"):
+    if "rule" not in results:
+        results = results.assign(rule="yield")
+    for (gap, rule), g in results.groupby(["gap", "rule"]):
         ok = g["both_measured"].astype(bool) & ~g["collision"].astype(bool)
         k, n = int(ok.sum()), len(g)
+        short = int((ok & (g["time_to_measure"] <= T_SHORT)).sum())
         out.append(ClaimResult(
-            claim=f"gap {gap} m: both robots measure their assigned target without collision (Fig. 5.1)",
+            claim=f"gap {gap} m, rule {rule}: both robots measure their assigned target within {T_FINAL:g} s "
+                  "without collision (Fig. 5.1)",
             reproduced=bool(k == n), statistic="fraction of runs", value=k / n, ci95=wilson_interval(k, n)[1],
-            details={"min_robot_clearance_m": float(g["robot_clearance"].min()),
-                     "min_obstacle_clearance_m": float(g["obstacle_clearance"].min())}))
+            details={"runs": n, "min_robot_clearance_m": float(g["robot_clearance"].min()),
+                     "min_obstacle_clearance_m": float(g["obstacle_clearance"].min()),
+                     "median_time_to_measure_s": float(np.nanmedian(g["time_to_measure"])) if k else float("nan"),
+                     f"fraction_within_{T_SHORT:g}_s": short / n}))
     return out
 
 
@@ -65,7 +93,7 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
     import matplotlib.pyplot as plt
 
     gap = float(sorted(results["gap"].unique())[0])
-    ws, trs = simulate_point({"gap": gap}, 0)
+    ws, trs = simulate_point({"gap": gap, "rule": "yield"}, 0)
     fig, ax = plt.subplots(figsize=(8, 4))
     for o in ws.obstacles:
         ax.fill(*o.exterior.xy, color="k")
@@ -75,7 +103,7 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
         ax.plot(tr.chi[:, 0], tr.chi[:, 1], c=c)
         ax.plot(*tr.chi[0, :2], c + "o")
     ax.set_aspect("equal"); ax.set_xlim(0, ws.width); ax.set_ylim(0, ws.height)
-    ax.set_title(f"two robots, passage {gap} m")
+    ax.set_title(f"two robots, passage {gap} m (robot 2 yields)")
     path = plots.save_figure(fig, figures_dir, "ip_narrow_passage.png")
     return [path]
 
@@ -83,8 +111,8 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
 STUDY = Study(
     name="ip-narrow-passage",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
-    grid={"gap": [5.0, 6.0, 8.0]},
-    quick_grid={"gap": [6.0]},
+    grid={"gap": [4.0, 5.0, 6.0, 8.0], "rule": list(RULES)},
+    quick_grid={"gap": [6.0], "rule": ["yield"]},
     run=run,
     replicates=10,
     quick_replicates=1,
