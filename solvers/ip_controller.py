@@ -125,11 +125,16 @@ class ClosedLoop:
     ``derivatives(chi, xi, V, active, others, slots, size) -> (U, grad (3,), hess (2, 2), alpha,
     alpha_dot, alpha_dot_ad)``: ``alpha_dot`` is (4.24), ``alpha_dot_ad`` the AD directional
     derivative of (4.23) along the unicycle velocity of ``chi``.
+    ``team(chi (4, R), dt, xi (2M, R), beta (M, R), V, active (M, R), slots (., R), size,
+    was_near (1, R))`` is ``step`` for all ``R = n_others + 1`` robots of a team in one call
+    (column ``r`` is robot ``r``; robot ``r``'s ``others`` are the positions of the other
+    columns, in order), see :func:`team_step`.
     """
 
     rhs: ca.Function
     step: ca.Function
     derivatives: ca.Function
+    team: ca.Function
     n_targets: int
     n_others: int
     n_slots: int
@@ -222,14 +227,76 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     nxt[3] = _clip(nxt[3], bounds.v_max)
     plant = ca.Function("unicycle_rk4", [chi, u_hold, dt], [nxt])
     outs = rhs(chi, *params_in)
+    # cse merges repeated subexpressions (the Hessian of U reappears in lyap_dot): same
+    # operations on the same operands, so the numbers are unchanged, ~25% fewer instructions
     step = ca.Function("ip_step", [chi, dt, *params_in], [plant(chi, outs[1], dt), *outs[1:]],
-                       ["chi", "dt", *names], ["chi_next", "u", "mode", "lyap", "lyap_dot", "rho"])
+                       ["chi", "dt", *names], ["chi_next", "u", "mode", "lyap", "lyap_dot", "rho"], {"cse": True})
     alpha_dot_ad = ca.jtimes(alpha, chi, ca.vertcat(xdot, ydot, 0, 0))  # d alpha/dt by AD
     derivatives = ca.Function("ip_potential", [chi, *params_in[:1], *params_in[2:7]],
                               [U, g, Hx, alpha, alpha_dot, alpha_dot_ad],
                               ["chi", names[0], *names[2:7]],
                               ["U", "grad", "hess", "alpha", "alpha_dot", "alpha_dot_ad"])
-    return ClosedLoop(rhs, step, derivatives, M, n_others, n_slots, n_vertices, robot, params, gains, bounds)
+    team = team_step(step, n_others + 1)
+    return ClosedLoop(rhs, step, derivatives, team, M, n_others, n_slots, n_vertices, robot, params, gains,
+                      bounds)
+
+
+def team_step(step: ca.Function, n_robots: int) -> ca.Function:
+    """``step`` of ``n_robots`` robots as one SX function (one column per robot).
+
+    Robot ``r`` sees the positions of the other robots (4.15), taken from the columns of
+    ``chi`` in increasing order, as its ``others``. Inlining ``n_robots`` copies of ``step``
+    into one SX graph gives the same operations as ``n_robots`` calls of ``step`` (the same
+    numbers) without the per-call overhead of Python.
+    """
+    R = int(n_robots)
+    sym = {name: ca.SX.sym(name, step.size1_in(name), R)
+           for name in ("chi", "xi", "beta", "active", "slots", "was_near")}
+    dt, V, size = ca.SX.sym("dt"), ca.SX.sym("V", step.size1_in("V")), ca.SX.sym("size", 2)
+    chi = sym["chi"]
+    columns = []
+    for r in range(R):
+        others = ca.vertcat(*[chi[:2, j] for j in range(R) if j != r]) if R > 1 else ca.SX(0, 1)
+        columns.append(step(chi[:, r], dt, sym["xi"][:, r], sym["beta"][:, r], V, sym["active"][:, r], others,
+                            sym["slots"][:, r], size, sym["was_near"][:, r]))
+    outs = [ca.horzcat(*[c[k] for c in columns]) for k in range(step.n_out())]
+    names = ["chi", "dt", "xi", "beta", "V", "active", "slots", "size", "was_near"]
+    ins = [sym.get(n) for n in names]
+    ins[1], ins[4], ins[7] = dt, V, size
+    return ca.Function("ip_team_step", ins, outs, names, [step.name_out(k) for k in range(step.n_out())],
+                       {"cse": True})
+
+
+class TeamStepper:
+    """Evaluates :attr:`ClosedLoop.team` through CasADi's buffer interface.
+
+    The inputs and outputs live in preallocated numpy arrays that CasADi reads and writes
+    in place, so a call costs no conversion between numpy and ``DM`` (which costs more than
+    the evaluation itself for small SX functions). Attributes ``chi``, ``xi``, ``beta``,
+    ``active``, ``slots``, ``was_near`` are (R, n) views (row ``r`` = robot ``r``); ``dt``,
+    ``V``, ``size`` are shared; :meth:`__call__` returns the outputs as (R, n) arrays.
+    """
+
+    def __init__(self, loop: "ClosedLoop"):
+        f = loop.team
+        self._buffer, self._eval = f.buffer()
+        self.R = loop.n_others + 1
+        self._inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self._outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, a in enumerate(self._inputs):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._outputs):
+            self._buffer.set_res(i, memoryview(a))
+        arrays = {f.name_in(i): a for i, a in enumerate(self._inputs)}
+        # CasADi's column-major (n, R) memory is numpy's row-major (R, n): row r = robot r
+        self.chi, self.xi, self.beta, self.active, self.slots, self.was_near = (
+            arrays[name].reshape(self.R, -1) for name in ("chi", "xi", "beta", "active", "slots", "was_near"))
+        self.dt, self.V, self.size = arrays["dt"], arrays["V"], arrays["size"]
+
+    def __call__(self) -> tuple[np.ndarray, ...]:
+        """``(chi_next (R, 4), u (R, 2), mode, lyap, lyap_dot, rho (R, 1))`` at the current inputs."""
+        self._eval()
+        return tuple(a.reshape(self.R, -1).copy() for a in self._outputs)
 
 
 def closed_loop_for(workspace: Workspace, n_robots: int = 1, **options) -> ClosedLoop:
@@ -362,42 +429,37 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
     for c in chis:
         if c.shape != (4,):
             raise InputError("chi0", f"state must be [x, y, theta, v], got shape {c.shape}")
+    chis = np.array(chis)
     M = loop.n_targets
     goals = [goals_from(workspace, robot, c[:2]) for c in chis] if xi is None else list(zip(xi, beta))
     unclassified = np.ones(M) if active is None else np.asarray(active, float).copy()
-    mask = [np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
-            for r in range(R)]
-    slots = ObstacleSlots(workspace, loop)
+    mask = np.array([np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
+                     for r in range(R)])
+    slots = [ObstacleSlots(workspace, loop) for _ in range(R)]  # one selection cache per robot
     finder = TargetFinder(workspace, robot)
-    size = np.array([workspace.width, workspace.height])
+    team = TeamStepper(loop)
+    team.dt[:] = dt
+    team.V[:] = workspace.values
+    team.size[:] = (workspace.width, workspace.height)
+    for r in range(R):
+        team.xi[r], team.beta[r] = goals[r]
     n = int(round(t_final / dt))
-    rows = [[] for _ in range(R)]
+    records, alive = [], []  # per step: (R, 11) rows [t, chi, u, mode, lyap, lyap_dot, rho], robots stepped
     measured = [{} for _ in range(R)]
-    done = [False] * R
-    modes = [0.0] * R
+    done = np.zeros(R, bool)
     t = 0.0
     for k in range(n + 1):
-        args = []
+        team.chi[:] = chis
+        team.active[:] = unclassified * mask
         for r in range(R):
-            others = np.concatenate([chis[j][:2] for j in range(R) if j != r]) if R > 1 else np.zeros(0)
-            act = unclassified * mask[r]
-            args.append((goals[r][0], goals[r][1], workspace.values, act, others, slots.near(chis[r]), size,
-                         modes[r]))
-        outs = [None] * R
-        for r in range(R):
-            if done[r]:
-                continue
-            out = loop.step(chis[r], dt, *args[r])
-            outs[r] = out
-            _, u, mode, lyap, lyap_dot, rho = out
-            modes[r] = float(mode)
-            rows[r].append((t, chis[r].copy(), np.asarray(u).ravel(), float(mode), float(lyap),
-                            float(lyap_dot), float(rho)))
+            team.slots[r] = slots[r].near(chis[r])
+        chi_next, u, mode, lyap, lyap_dot, rho = team()
+        records.append(np.hstack([np.full((R, 1), t), chis, u, mode, lyap, lyap_dot, rho]))
+        alive.append(~done)
+        team.was_near[:] = np.where(done[:, None], team.was_near, mode)
         replan = False
         if measure:
-            for r in range(R):
-                if done[r]:
-                    continue
+            for r in np.flatnonzero(~done):
                 for i in finder.seen(chis[r][:3], unclassified):
                     measured[r][i] = t
                     unclassified[i] = 0.0
@@ -406,22 +468,21 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
                         done[r] = True
                 if not np.any(unclassified * mask[r] > 0.5):
                     done[r] = True
-        if k == n or all(done):
+        if k == n or done.all():
             break
         if replan:  # goals and the potential change: recompute this step's controls
-            goals = [goals_from(workspace, robot, c[:2]) for c in chis]
-            for r in range(R):
-                if not done[r]:
-                    modes[r] = 0.0
-                    args[r] = (goals[r][0], goals[r][1], args[r][2], unclassified * mask[r], *args[r][4:7], 0.0)
-                    outs[r] = loop.step(chis[r], dt, *args[r])
-        for r in range(R):
-            if not done[r]:
-                chis[r] = np.asarray(outs[r][0]).ravel()
+            for r in np.flatnonzero(~done):
+                team.xi[r], team.beta[r] = goals_from(workspace, robot, chis[r][:2])
+                team.was_near[r] = 0.0
+            team.active[:] = unclassified * mask
+            chi_next = team()[0]
+        chis = np.where(done[:, None], chis, chi_next)
         t += dt
-    return [_trajectory(rows[r], measured[r]) for r in range(R)]
+    records, alive = np.array(records), np.array(alive)
+    return [_trajectory(records[alive[:, r], r], measured[r]) for r in range(R)]
+
 
 def _trajectory(rows, measured) -> Trajectory:
-    t, chi, u, mode, lyap, lyap_dot, rho = zip(*rows)
-    return Trajectory(np.array(t), np.array(chi), np.array(u), np.array(mode), np.array(lyap),
-                      np.array(lyap_dot), np.array(rho), measured)
+    """Trajectory from rows ``[t, chi (4), u (2), mode, lyap, lyap_dot, rho]``."""
+    return Trajectory(rows[:, 0], rows[:, 1:5], rows[:, 5:7], rows[:, 7], rows[:, 8], rows[:, 9], rows[:, 10],
+                      measured)
