@@ -71,6 +71,7 @@ def run_cell_decomposition(workspace: Workspace, chi0, assigned, horizon: float,
     cells = observed + void
     G, pts = connectivity_graph(cells)
     tree = shapely.STRtree(cells)
+    pts_list = list(pts)
 
     def attach(xy):
         """Add ``xy`` as a node joined to the centroid of its cell (or of the nearest cell)."""
@@ -82,8 +83,6 @@ def run_cell_decomposition(workspace: Workspace, chi0, assigned, horizon: float,
         G.add_edge(k, j, length=float(np.linalg.norm(pts_list[j] - pts_list[k])))
         return k
 
-    pts_list = list(pts)
-    start = attach(chi0[:2])
     goal_node = {i: attach(goals[i].xi) for i in assigned}
-    return follow_graph(workspace, chi0, assigned, horizon, G, np.array(pts_list), start, goal_node, goals,
+    return follow_graph(workspace, chi0, assigned, horizon, G, np.array(pts_list), goal_node, goals,
                         w_V, w_D, dt=dt)

@@ -117,39 +117,82 @@ def run_ird(workspace: Workspace, chi0, assigned, horizon: float, rng: np.random
     extra = [chi0[:2]] + [goals[i].xi for i in assigned]
     G, pts = build_prm(workspace, rng, p, robot, extra)
     goal_node = {i: 1 + k for k, i in enumerate(assigned)}
-    return follow_graph(workspace, chi0, assigned, horizon, G, pts, 0, goal_node, goals, p.w_V, p.w_D,
+    return follow_graph(workspace, chi0, assigned, horizon, G, pts, goal_node, goals, p.w_V, p.w_D,
                         p.leg_time, dt)
 
 
-def follow_graph(workspace: Workspace, chi0, assigned, horizon: float, G: nx.Graph, pts: np.ndarray, start_node: int,
+#: the temporary graph node of the robot's current position
+HERE = -1
+
+
+def follow_graph(workspace: Workspace, chi0, assigned, horizon: float, G: nx.Graph, pts: np.ndarray,
                  goal_node: dict, goals: dict, w_V: float, w_D: float, leg_time: float = 8.0,
-                 dt: float = 0.05) -> tuple[dict, np.ndarray]:
-    """Online use of a graph of positions: repeatedly A* to the target maximising (4.4), follow
-    the waypoints with the switched controller, measure targets whose C-target is entered."""
+                 dt: float = 0.05, lookahead: float = 10.0, k_localise: int = 8) -> tuple[dict, np.ndarray]:
+    """Online use of a graph of positions ``pts`` (node ``n`` at ``pts[n]``).
+
+    Each plan starts where the robot actually is: its position joins the graph as a
+    temporary node linked by collision-free straight segments to the nearest of its
+    ``k_localise`` nearest nodes. Shortest path lengths ``D`` (4.2) from there (Dijkstra,
+    networkx; A* with the Euclidean heuristic finds the same paths, one Dijkstra serves
+    every target) pick the unclassified target maximising (4.4). The robot follows the
+    path with the switched controller, each leg to the farthest waypoint within
+    ``lookahead`` m (the width of the local planner's potential basin) that it sees along a
+    free straight segment; a leg that ends at ``leg_time`` without reaching its waypoint
+    triggers a new plan from the reached position. At the goal node (the centre of the
+    target's C-target slice) it turns to the goal heading (4.27); a target still unseen
+    then is given up. Targets whose C-target is entered on the way are measured.
+    """
     robot = WaypointRobot(workspace, chi0, assigned, dt)
+    free = FreeSpace(workspace, robot.planner.robot)
     unclassified = robot.unclassified
-    heuristic = lambda a, b: float(np.linalg.norm(pts[a] - pts[b]))
-    node = start_node
     while robot.t < horizon - dt and unclassified.any():
-        best, best_path, best_R = None, None, -np.inf
-        for i in np.flatnonzero(unclassified > 0.5):
-            try:
-                path = nx.astar_path(G, node, goal_node[int(i)], heuristic=heuristic, weight="length")
-            except nx.NetworkXNoPath:
-                continue
-            D = sum(G.edges[a, b]["length"] for a, b in zip(path[:-1], path[1:]))
-            R = w_V * workspace.values[i] - w_D * D  # (4.4) with V(tau) = V_i (4.3)
-            if R > best_R:
-                best, best_path, best_R = int(i), path, R
-        if best is None:
+        path = _plan(G, pts, robot.chi[:2], free, k_localise, unclassified, goal_node, workspace.values,
+                     w_V, w_D)
+        if path is None:
             break  # no assigned target reachable on the graph
-        for a, b in zip(best_path[:-1], best_path[1:]):
-            if robot.t >= horizon - dt or unclassified[best] < 0.5:
-                break
-            heading = float(np.arctan2(*(pts[b] - pts[a])[::-1])) if b != goal_node[best] else goals[best].beta
-            robot.drive(pts[b], heading, min(leg_time, horizon - robot.t))
-            node = b
-        if unclassified[best] > 0.5 and node == goal_node[best] and robot.t < horizon - dt:
-            robot.drive(goals[best].xi, goals[best].beta, min(5.0, horizon - robot.t))  # turn to beta (4.27)
+        best, waypoints = path
+        reached_goal = _follow(robot, free, waypoints, goals[best].beta, horizon, leg_time, lookahead,
+                               lambda: unclassified[best] < 0.5)
+        if reached_goal and unclassified[best] > 0.5 and robot.t < horizon - dt:
+            robot.drive(goals[best].xi, goals[best].beta, min(5.0, horizon - robot.t), settle=True)  # (4.27)
             unclassified[best] = 0.0  # give up on it if still unseen
     return robot.result()
+
+
+def _plan(G, pts, x, free: FreeSpace, k: int, unclassified, goal_node, values, w_V, w_D):
+    """``(target, waypoints (n, 2))`` maximising (4.4) from position ``x``, or None."""
+    d = np.linalg.norm(pts - x, axis=1)
+    near = np.argsort(d)[:k]
+    links = [int(j) for j in near if free.segment_free(x, pts[j])] or [int(near[0])]
+    G.add_node(HERE)
+    G.add_edges_from((HERE, j, {"length": float(d[j])}) for j in links)
+    try:
+        dist, paths = nx.single_source_dijkstra(G, HERE, weight="length")  # (4.2)
+    finally:
+        G.remove_node(HERE)
+    best, best_R = None, -np.inf
+    for i in np.flatnonzero(unclassified > 0.5):
+        node = goal_node[int(i)]
+        if node in dist and w_V * values[i] - w_D * dist[node] > best_R:  # (4.4) with V(tau) = V_i (4.3)
+            best, best_R = int(i), w_V * values[i] - w_D * dist[node]
+    if best is None:
+        return None
+    return best, pts[paths[goal_node[best]][1:]]
+
+
+def _follow(robot: WaypointRobot, free: FreeSpace, waypoints, beta: float, horizon: float, leg_time: float,
+            lookahead: float, abandon) -> bool:
+    """Follow ``waypoints`` (shortcutting along free straight segments); True at the last one."""
+    k = 0
+    while robot.t < horizon - robot.dt and not abandon():
+        x = robot.chi[:2]
+        ahead = [j for j in range(k, len(waypoints)) if np.linalg.norm(waypoints[j] - x) <= lookahead]
+        j = next((j for j in reversed(ahead) if j > k and free.segment_free(x, waypoints[j])), k)
+        last = j == len(waypoints) - 1
+        heading = beta if last else float(np.arctan2(*(waypoints[j] - x)[::-1]))
+        if not robot.drive(waypoints[j], heading, min(leg_time, horizon - robot.t)):
+            return False  # the leg timed out short of its waypoint: plan again from here
+        if last:
+            return True
+        k = j + 1
+    return False

@@ -39,17 +39,23 @@ class WaypointRobot:
         self.measured: dict = {}
         self.t = 0.0
         self.dt = dt
+        self.heading_tolerance = 0.05
 
-    def drive(self, goal_xy, heading: float, t_max: float) -> None:
+    def drive(self, goal_xy, heading: float, t_max: float, settle: bool = False) -> bool:
         """Drive towards ``goal_xy`` with final heading ``heading`` for at most ``t_max`` s.
 
-        The leg ends when the controller switches to its heading mode (the goal
-        cylinder is reached) or at ``t_max``; targets whose C-target is entered
-        on the way are measured (time stamped).
+        The leg ends when the controller switches to its heading mode (4.27) (the goal
+        cylinder is reached) or at ``t_max``; with ``settle`` it goes on in that mode
+        until the heading is within ``heading_tolerance`` rad of ``heading`` (the pose of
+        the goal C-target). Targets whose C-target is entered on the way are measured
+        (time stamped). Returns whether the leg ended at its goal (not at ``t_max``).
         """
         leg = ip.simulate(self.planner, self._single_goal, self.chi, t_final=t_max, dt=self.dt,
                           xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
-        end = np.flatnonzero(leg.mode > 0)
+        arrived = leg.mode > 0
+        if settle:
+            arrived &= np.abs(np.angle(np.exp(1j * (leg.chi[:, 2] - heading)))) <= self.heading_tolerance
+        end = np.flatnonzero(arrived)
         stop = int(end[0]) if end.size else len(leg.t) - 1
         for j in range(1, stop + 1):
             for i in self.finder.seen(leg.chi[j, :3], self.unclassified):
@@ -58,6 +64,7 @@ class WaypointRobot:
         self.states.extend(leg.chi[1:stop + 1])
         self.t += max(leg.t[stop], self.dt)
         self.chi = leg.chi[stop].copy()
+        return bool(end.size)
 
     def result(self) -> tuple[dict, np.ndarray]:
         """``(measured {target: time}, states (n, 4))``."""

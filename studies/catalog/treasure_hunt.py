@@ -53,15 +53,20 @@ def run(point, seed):
 
 
 def _versus(metric: str, results: pd.DataFrame) -> list[ClaimResult]:
+    """Per cell and horizon: IP's mean ``metric`` and the paired differences IP - other with
+    95% t intervals; reproduced when both intervals vs RRT and PF lie above 0. IRD and CD
+    (when they ran) are reported in the details with the same statistics."""
     out = []
+    others = [m for m in th.METHODS[1:] if f"{m}_{metric}" in results]
     for (density, horizon), g in results.groupby(["density", "horizon"]):
         ip_mean, ip_ci = t_interval(g[f"IP_{metric}"])
-        diffs = {other: t_interval(g[f"IP_{metric}"].to_numpy(float) - g[f"{other}_{metric}"].to_numpy(float)) for other in ("RRT", "PF")}
+        diffs = {other: t_interval(g[f"IP_{metric}"].to_numpy(float) - g[f"{other}_{metric}"].to_numpy(float))
+                 for other in others if g[f"{other}_{metric}"].notna().all()}
         out.append(ClaimResult(
             claim=f"{density}, horizon {horizon:g} s: IP's {metric} exceeds RRT's and PF's",
-            reproduced=bool(all(ci[0] > 0 for _, ci in diffs.values())),
+            reproduced=bool(all(diffs[o][1][0] > 0 for o in ("RRT", "PF"))),
             statistic=f"mean IP {metric}", value=ip_mean, ci95=ip_ci,
-            details={"workspaces": len(g), **{f"mean_{o}": float(g[f"{o}_{metric}"].mean()) for o in ("RRT", "PF")},
+            details={"workspaces": len(g), **{f"mean_{o}": float(g[f"{o}_{metric}"].mean()) for o in diffs},
                      **{f"IP_minus_{o}": d for o, (d, _) in diffs.items()},
                      **{f"IP_minus_{o}_ci95": list(ci) for o, (_, ci) in diffs.items()}}))
     return out
@@ -91,7 +96,8 @@ def plot_table(results: pd.DataFrame, figures_dir) -> list:
 
 
 def plot_paths(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 5.4: the three robots' paths under IP and under PF on one workspace."""
+    """Fig. 5.4: the three robots' paths of each method that ran (IP and PF at least) on one
+    workspace of the first cell, at the longest horizon."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -100,8 +106,9 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
     horizon = float(results["horizon"].max())
     m, n = CELLS[str(results["density"].iloc[0])]
     scenario = th.draw_scenario(np.random.default_rng(0), m, n)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
-    for ax, method in zip(axes, ("IP", "PF")):
+    methods = [k for k in th.METHODS if f"{k}_eta" in results] or ["IP", "PF"]
+    fig, axes = plt.subplots(1, len(methods), figsize=(5.2 * len(methods), 5.5), squeeze=False)
+    for ax, method in zip(axes[0], methods):
         paths = []
         metrics = th.run_method(scenario, method, horizon, np.random.default_rng(1), paths=paths)
         for o in scenario.workspace.obstacles:
@@ -112,7 +119,8 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
             ax.plot(states[:, 0], states[:, 1], lw=1.2)
             ax.plot(*states[0, :2], "ko", ms=3)
         ax.set_aspect("equal"); ax.set_xlim(0, scenario.workspace.width); ax.set_ylim(0, scenario.workspace.height)
-        ax.set_title(f"{method}: measured {metrics['measured']}, N_c {metrics['N_c']}, D {metrics['D']:.0f} m")
+        ax.set_title(f"{method}: measured {metrics['measured']}, N_c {metrics['N_c']}, D {metrics['D']:.0f} m",
+                     fontsize=9)
     path = plots.save_figure(fig, figures_dir, "treasure_hunt_paths.png")
     return [path]
 
@@ -128,5 +136,5 @@ STUDY = Study(
     claims=(Claim("IP's eta exceeds RRT's and PF's", "Table 5.2", lambda r: _versus("eta", r)),
             Claim("IP's N_c exceeds RRT's and PF's", "Table 5.2", lambda r: _versus("N_c", r))),
     plots=(plot_table, plot_paths),
-    version="4",
+    version="5",
 )

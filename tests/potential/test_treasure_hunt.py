@@ -101,3 +101,25 @@ def test_cell_decomposition_cells_are_free_and_cover_the_free_space():
     assert all(c.area > 0 for c in observed) and observed
     G, pts = cd.connectivity_graph(observed + void)
     assert G.number_of_edges() >= len(observed + void) - 1
+
+
+def test_graph_following_replans_from_where_the_robot_is():
+    """Regression: a leg that timed out used to count as reaching its node, so the robot
+    ping-ponged between sliver-cell waypoints (here 100 s without reaching its one target)."""
+    from sensorplan.solvers import cell_decomposition as cd
+    seeds = np.random.SeedSequence(3).spawn(6)
+    scenario = th.draw_scenario(np.random.default_rng(seeds[0]), 27, 17)
+    assert scenario.assigned[1] == [25]
+    measured, states = cd.run_cell_decomposition(scenario.workspace, scenario.starts[1], [25], 100.0)
+    assert 25 in measured and measured[25] < 60.0
+    assert np.linalg.norm(states[-1, :2] - states[0, :2]) > 10.0
+
+
+def test_settled_leg_ends_at_the_goal_heading():
+    from sensorplan.models.geometry import random_workspace
+    from sensorplan.solvers.waypoint_legs import WaypointRobot
+    ws = random_workspace(np.random.default_rng(2), 3, 0, width=20, height=20)
+    robot = WaypointRobot(ws, np.array([5.0, 5.0, 0.0, 0.0]), [0])
+    assert robot.drive(np.array([8.0, 5.0]), 2.0, 30.0, settle=True)
+    assert abs(np.angle(np.exp(1j * (robot.chi[2] - 2.0)))) <= robot.heading_tolerance
+    assert np.linalg.norm(robot.chi[:2] - [8.0, 5.0]) <= robot.planner.gains.epsilon_exit
