@@ -123,3 +123,18 @@ def test_settled_leg_ends_at_the_goal_heading():
     assert robot.drive(np.array([8.0, 5.0]), 2.0, 30.0, settle=True)
     assert abs(np.angle(np.exp(1j * (robot.chi[2] - 2.0)))) <= robot.heading_tolerance
     assert np.linalg.norm(robot.chi[:2] - [8.0, 5.0]) <= robot.planner.gains.epsilon_exit
+
+
+def test_claims_report_ird_and_cd_against_ip_but_judge_rrt_and_pf():
+    import pandas as pd
+    rng = np.random.default_rng(0)
+    rows = []
+    for k in range(6):
+        row = {"density": "obs-low/tgt-medium", "horizon": 20.0, "replicate": k}
+        for method, level in (("IP", 3.0), ("RRT", 1.0), ("PF", 0.5), ("IRD", 3.5), ("CD", 2.0)):
+            row[f"{method}_eta"] = level + 0.1 * rng.standard_normal()
+        rows.append(row)
+    (result,) = study._versus("eta", pd.DataFrame(rows))
+    assert result.reproduced  # IP > RRT and IP > PF; IRD above IP does not change the verdict
+    assert result.details["mean_IRD"] > result.value and result.details["IP_minus_IRD_ci95"][1] < 0
+    assert result.details["IP_minus_CD_ci95"][0] > 0
