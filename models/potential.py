@@ -101,29 +101,35 @@ def polygon_distance(p, vertices: np.ndarray):
     return out
 
 
-def convex_polygon_distance(p, vertices, n_vertices: int):
-    """Distance from ``p`` to a convex polygon, zero inside (symbolic; the distance to ``CT'_i``).
+def convex_polygon_distance2(p, vertices, n_vertices: int):
+    """Squared distance from ``p`` to a convex polygon, zero inside (symbolic; used for ``CT'_i``).
 
     ``vertices`` (2 n_vertices,) are counter-clockwise ``[x1, y1, x2, y2, ...]``, padded by
     repeating a vertex (:func:`pack_convex_polygon`). Outside it is the minimum over edges of
-    the clamped point-segment distance; inside (every edge has ``p`` on its left) it is 0. A
-    polygon of zero area (all vertices equal: a point) is never "inside", so the distance is
-    ``||p - v||``. The square of the distance is C^1 (its gradient ``2 (p - P(p))``, P the
-    projection), so the potential (4.11) built on it is C^1.
+    the squared clamped point-segment distance; inside (``p`` left of every edge) it is 0. A
+    polygon of zero area (all vertices equal: a point) is never "inside", so the result is
+    ``||p - v||^2``. It is C^1 (gradient ``2 (p - P(p))``, P the projection), so the
+    potential (4.11), which needs only ``rho_i^2``, is C^1 and needs no square root.
     """
     verts = [vertices[2 * m:2 * m + 2] for m in range(n_vertices)]
-    dist, inside, area = None, 1, 0
+    dist2, inside, area = None, 1, 0
     for m in range(n_vertices):
         a, b = verts[m], verts[(m + 1) % n_vertices]
         e = b - a
         length2 = ca.dot(e, e)
         t = ca.fmin(1, ca.fmax(0, ca.dot(p - a, e) / ca.fmax(length2, 1e-12)))
-        dm = ca.norm_2(p - a - t * e)
-        dist = dm if dist is None else ca.fmin(dist, dm)
+        dm = ca.sumsqr(p - a - t * e)
+        dist2 = dm if dist2 is None else ca.fmin(dist2, dm)
         cross = e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0])
         inside = ca.logic_and(inside, ca.logic_or(cross >= 0, length2 <= 1e-18))
         area = area + a[0] * b[1] - b[0] * a[1]
-    return ca.if_else(ca.logic_and(inside, area > 1e-12), 0, dist)
+    return ca.if_else(ca.logic_and(inside, area > 1e-12), 0, dist2)
+
+
+def convex_polygon_distance(p, vertices, n_vertices: int):
+    """Distance from ``p`` to a convex polygon, zero inside: ``sqrt`` of
+    :func:`convex_polygon_distance2` (not differentiable at the boundary)."""
+    return ca.sqrt(convex_polygon_distance2(p, vertices, n_vertices))
 
 
 def pack_convex_polygon(shape, n_vertices: int) -> np.ndarray:
@@ -191,25 +197,36 @@ def potential_expression(q, xi, V, active, others, workspace: Workspace, robot: 
     return potential_from_distances(q, xi, V, active, others, varrhos, robot, params)
 
 
+def target_factor(rho2, V_i, active_i, params: PotentialParameters):
+    """Factor of target ``i`` in the product (4.10): ``U_trg^i`` (4.11) at squared distance
+    ``rho2``, or its saturation when the target is inactive (divided by the saturation when
+    ``params.normalise``)."""
+    p = params
+    scale = 1 if p.normalise else p.eta1 * p.sigma * V_i ** p.b  # normalise: U_trg / saturation
+    u_trg = scale * (1 - ca.exp(-rho2 / (2 * p.sigma * V_i ** p.b)))  # (4.11)
+    return active_i * u_trg + (1 - active_i) * scale
+
+
 def potential_from_distances(q, xi, V, active, others, varrhos, robot: Robot, params: PotentialParameters,
-                             rho2=None, clearance=None):
+                             rho2=None, clearance=None, factors=None):
     """Symbolic ``U(q)`` (4.9)-(4.15) given the C-obstacle distances ``varrhos`` (4.13).
 
     ``rho2`` (optional, list of M expressions) replaces the squared target distances
     ``||xi_i - x||^2`` of (4.21), e.g. by the squared distance to the dilated C-target
-    ``CT'_i`` (4.25) inside a cylinder. ``clearance`` (optional, R entries) is an extra
-    clearance (m) kept from each other robot: ``varrho_j = ||x - x_j|| - 2 r - clearance_j``
-    in (4.15) (0: the printed barrier).
+    ``CT'_i`` (4.25) inside a cylinder; ``factors`` (optional, M expressions) gives the
+    factors of (4.10) directly (:func:`target_factor`). ``clearance`` (optional, R entries) is
+    an extra clearance (m) kept from each other robot:
+    ``varrho_j = ||x - x_j|| - 2 r - clearance_j`` in (4.15) (0: the printed barrier).
     """
     x = q[:2]
     p = params
     M = V.numel()
+    if factors is None:
+        factors = [target_factor(ca.sumsqr(x - xi[2 * i:2 * i + 2]) if rho2 is None else rho2[i], V[i], active[i], p)
+                   for i in range(M)]
     u_att = 1
-    for i in range(M):
-        scale = 1 if p.normalise else p.eta1 * p.sigma * V[i] ** p.b  # normalise: U_trg / saturation
-        rho2_i = ca.sumsqr(x - xi[2 * i:2 * i + 2]) if rho2 is None else rho2[i]
-        u_trg = scale * (1 - ca.exp(-rho2_i / (2 * p.sigma * V[i] ** p.b)))  # (4.11)
-        u_att = u_att * (active[i] * u_trg + (1 - active[i]) * scale)  # (4.10)
+    for f in factors:
+        u_att = u_att * f  # (4.10)
     barrier = 0
     for varrho in varrhos:
         barrier = barrier + p.eta2 * _barrier(varrho, p.d0)  # (4.14)

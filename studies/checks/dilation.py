@@ -17,7 +17,7 @@ import shapely
 from shapely import Point
 
 from sensorplan.models import geometry as geo
-from sensorplan.models.potential import (PotentialParameters, closed_form_gradient, convex_polygon_distance,
+from sensorplan.models.potential import (PotentialParameters, closed_form_gradient, convex_polygon_distance2,
                                          obstacle_distances, pack_convex_polygon, potential_from_distances)
 from sensorplan.studies.checks.potential import (TOLERANCE, collision_free_point, normwise, random_scene,
                                                  richardson_difference)
@@ -46,8 +46,8 @@ def near_mode_potential(ws, robot, params, xi, V, active, others, i, packed, cle
     q = ca.SX.sym("q", 3)
     x = q[:2]
     xi_dm = ca.DM(xi)
-    d_ct = convex_polygon_distance(x, ca.DM(packed), N_DILATED)
-    rho2 = [d_ct ** 2 if k == i else ca.sumsqr(x - xi_dm[2 * k:2 * k + 2]) for k in range(len(V))]
+    d2_ct = convex_polygon_distance2(x, ca.DM(packed), N_DILATED)
+    rho2 = [d2_ct if k == i else ca.sumsqr(x - xi_dm[2 * k:2 * k + 2]) for k in range(len(V))]
     varrhos = obstacle_distances(x, ws, robot, params.walls)
     U = potential_from_distances(q, xi_dm, ca.DM(V), ca.DM(active), ca.DM(others), varrhos, robot, params,
                                  rho2=rho2, clearance=ca.DM(clearance))
