@@ -31,7 +31,13 @@ this cycle makes that promise operational and fast:
    to the Hamiltonian minimisers, the previous ``NN_a``, and ``NN_a`` refitted to the
    current mode sequence along the new states), otherwise the step is halved, up to
    ``max_backtracks`` times, and then the gradient step ``-alpha g / h`` is tried the
-   same way (and ``B`` restarted); a cycle that finds no lower cost keeps the policy.
+   same way (and ``B`` restarted); a cycle that finds no lower cost keeps the policy;
+6. **mode exploration**: a mode sequence that the Hamiltonian minimisers propose but that
+   loses with the current actors (they were adapted to the old sequence) is given
+   ``explore_cycles`` descent cycles of its own when the cycle lowered the cost by less
+   than ``explore_below``; it replaces the policy if it ends with a lower cost (each
+   proposed sequence is explored once). Without it the discrete actor stays at the
+   switching instant it first found (one or two steps off, +2 % to +7 % on the sensor).
 
 The gradient steps of (6.13) need a rate below ``2 / lambda_max`` (Remark 3); on the
 nonlinear switched sensor the Hessian of (6.17) in the controls has condition number
@@ -134,6 +140,11 @@ class DescentCycle:
     saturation : float
         Control targets are clipped to ``saturation * u_max`` (the actors' ``tanh``
         output reaches ``u_max`` only asymptotically), or to the current control if larger.
+    explore_cycles : int
+        Cycles of actor adaptation given to a mode sequence proposed by the Hamiltonian (6.11)
+        but rejected with the unadapted actors (0: no exploration).
+    explore_below : float
+        Explore only when the cycle lowered the cost by less than this fraction.
 
     Attributes
     ----------
@@ -141,7 +152,8 @@ class DescentCycle:
         The accepted step length of every cycle (0: no lower cost found).
     """
 
-    def __init__(self, learner, step: float = 0.1, max_backtracks: int = 8, saturation: float = 0.999):
+    def __init__(self, learner, step: float = 0.1, max_backtracks: int = 8, saturation: float = 0.999,
+                 explore_cycles: int = 6, explore_below: float = 1e-3):
         p, nets, scales = learner.problem, learner.nets, learner.scales
         self.learner, self.alpha = learner, float(step)
         self.max_backtracks, self.saturation = int(max_backtracks), float(saturation)
@@ -153,6 +165,7 @@ class DescentCycle:
         self.gradient = control_gradient_function(p, nets).map(N, "serial")
         self.trajectory_terms = trajectory_terms_function(p)
         self.inverse_hessian, self.previous, self.steps = None, None, []
+        self.explore_cycles, self.explore_below, self.explored = int(explore_cycles), float(explore_below), set()
 
     def costates(self, roll) -> np.ndarray:
         """``lambda(k) = L_x + f_x' lambda(k+1)``, ``lambda(N) = dphi/dx`` along ``roll`` (n, N)."""
@@ -256,21 +269,46 @@ class DescentCycle:
         accuracy = learner.fit_mode_actor(w, *self.rollout_with_modes(w, roll.modes))
         yield learner.simulate(w), accuracy
 
-    def __call__(self, w, roll) -> tuple:
+    def step(self, w, roll) -> tuple:
+        """The descent step: ``(rollout, residual, accuracy, proposal)``; ``proposal`` is the first try's
+        Hamiltonian candidate ``(weights, rollout)`` when it changed the mode sequence, else None."""
         residual = self.adapt_critic(w, roll)
         U, G = self.control_gradients(w, roll)
         g = np.stack([G[:, mode - 1, k] for k, mode in enumerate(roll.modes)])  # (N, m) on the modes used
-        start = w.copy()
+        start, proposal = w.copy(), None
         for d in self.directions(g, roll):
             step = 1.0
             for _ in range(self.max_backtracks + 1):
                 self.fit_actors(w, roll, U, G, d, step)
-                for candidate, accuracy in self.mode_candidates(w, roll):
+                for i, (candidate, accuracy) in enumerate(self.mode_candidates(w, roll)):
+                    if i == 0 and proposal is None and not np.array_equal(candidate.modes, roll.modes):
+                        proposal = (w.copy(), candidate)
                     if candidate.cost < roll.cost:
                         self.steps.append(step)
-                        return candidate, residual, accuracy
+                        return candidate, residual, accuracy, proposal
                 w.actor, w.mode = start.actor.copy(), start.mode.copy()
                 step /= 2
             self.inverse_hessian = None  # the secant model failed: restart it from the gradient step
         self.steps.append(0.0)
-        return roll, residual, float("nan")
+        return roll, residual, float("nan"), proposal
+
+    def explore(self, proposal, cost: float):
+        """Adapt the actors to a proposed mode sequence for ``explore_cycles`` descent cycles (their own
+        secant model, no further exploration); returns ``(weights, rollout)`` if that beats ``cost``."""
+        w, roll = proposal[0].copy(), proposal[1]
+        self.explored.add(tuple(roll.modes))
+        branch = DescentCycle(self.learner, self.alpha, self.max_backtracks, self.saturation, explore_cycles=0)
+        for _ in range(self.explore_cycles):
+            roll, _, _, _ = branch.step(w, roll)
+        return (w, roll) if roll.cost < cost else None
+
+    def __call__(self, w, roll) -> tuple:
+        new, residual, accuracy, proposal = self.step(w, roll)
+        stalled = roll.cost - new.cost <= self.explore_below * abs(roll.cost)
+        if stalled and proposal is not None and tuple(proposal[1].modes) not in self.explored and self.explore_cycles:
+            found = self.explore(proposal, new.cost)
+            if found is not None:
+                branch_w, new = found
+                w.critic, w.actor, w.mode = branch_w.critic, branch_w.actor, branch_w.mode
+                self.inverse_hessian, self.previous, accuracy = None, None, float("nan")
+        return new, residual, accuracy
