@@ -54,3 +54,19 @@ def concave_obstacle(v1: float = 0.2, v2: float = 0.1) -> tuple[Workspace, np.nd
     ws = Workspace(w, h, (t1, t2), (u_shape,), np.array([v1, v2]))
     start = np.array([19.0, 20.0, 0.0, 0.0])
     return ws, start
+
+
+def two_traps(value: float = 0.5) -> tuple[Workspace, np.ndarray]:
+    """Two local minima of unequal depth in front of one target (second scene of ``ip-roadmap``).
+
+    A 3 m plate 4 m before the target makes a shallow trap A (the robot starts just before
+    it); a deep U-shaped obstacle open to the left, 6 m further from the target, makes trap B.
+    From A most milestones of (4.29) lead to the target, from B a larger share leads back to a
+    trap: the rows of ``B`` (4.40) have unequal sums and the bound (4.41) is strict. ``value``
+    0.5 keeps ``U`` from flattening over the 24 m sampling region.
+    """
+    u_shape = Polygon([(20, 11), (34, 11), (34, 29), (20, 29), (20, 27), (32, 27), (32, 13), (20, 13)])
+    plate = shapely.box(38.5, 18.5, 39.5, 21.5)
+    target = shapely.box(43.2, 19.2, 44.8, 20.8)
+    ws = Workspace(50.0, 40.0, (target,), (u_shape, plate), np.array([value]))
+    return ws, np.array([36.0, 20.5, 0.0, 0.0])

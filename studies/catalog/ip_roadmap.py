@@ -1,14 +1,16 @@
-"""Study ``ip-roadmap``: escaping a local minimum with the information roadmap (Fig. 5.3).
+"""Study ``ip-roadmap``: escaping local minima with the information roadmap (Fig. 5.3) and the
+Markov-chain bound (4.37)-(4.41).
 
-One U-shaped (concave) obstacle open to the left, target T1 above it (V1 = 0.2) and T2 below
-it (V2 = 0.1), same geometry. The IP-controlled robot starts inside the U and is trapped
-(detected as no progress for 4 s). Each replicate builds the roadmap (4.28)-(4.29) with
-``n_milestones`` milestones drawn from exp(-U) on a 24 m square around the trap, follows the
-escape path and resumes the IP controller; it records the target measured and the number of
-roadmap iterations. It also draws milestones one at a time until one lies in a target's
-basin (the Markov chain of (4.37)-(4.41)) and records the number of draws; ``gamma`` (the
-probability of drawing a milestone that leads back to a local minimum) is estimated once
-from ``gamma_samples`` milestones classified by simulation.
+Scene ``concave`` (Fig. 5.3): a U-shaped obstacle open to the left, T1 above it (V1 = 0.2),
+T2 below (V2 = 0.1); the robot starts inside and is trapped. Each replicate builds the roadmap
+(4.28)-(4.29) (``n_milestones`` milestones from exp(-U) on a 24 m square around the trap),
+follows the escape path, resumes the IP controller and records the target measured. Both
+scenes (``two-traps``: a shallow and a deep trap before one target) also run the sampling
+chain of (4.37): draw one milestone from exp(-U) around the robot's rest state, run the IP
+controller from it, repeat from where it settles, and count the draws up to and including the
+first that leads to a C-target (the count ``c_i`` of (4.41), which includes the start). The
+rows of ``[A B]`` (4.40) are estimated once per scene from ``chain_samples`` milestones around
+each local minimum found (fixed seed), giving ``gamma``, ``1/(1 - gamma)`` and the exact ``c``.
 """
 from __future__ import annotations
 
@@ -16,81 +18,149 @@ from functools import lru_cache
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
+from sensorplan.solvers import escape_chain as ec
 from sensorplan.solvers import ip_controller as ip
 from sensorplan.solvers import ip_scenarios as sc
 from sensorplan.solvers import roadmap as rm
-from sensorplan.studies.claims import newcombe_interval, t_interval
+from sensorplan.studies.claims import LEVEL, newcombe_interval, t_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
 
 HALF_WIDTH = 12.0
+SCENES = {"concave": sc.concave_obstacle, "two-traps": sc.two_traps}
+CHAIN_SEED = 20140
+RESAMPLES = 4000
 
 
-@lru_cache(maxsize=1)
-def trapped_state():
-    """The workspace, closed loop and the trapped state of the IP controller (deterministic)."""
-    ws, start = sc.concave_obstacle()
+@lru_cache(maxsize=2)
+def trapped_state(scene: str = "concave"):
+    """The workspace, closed loop and the trapped IP run of ``scene`` (deterministic)."""
+    ws, start = SCENES[scene]()
     loop = ip.closed_loop_for(ws)
     tr = ip.simulate(loop, ws, start, t_final=20.0)
     return ws, loop, tr
 
 
 @lru_cache(maxsize=4)
-def sampling(gamma_samples: int):
-    ws, loop, tr = trapped_state()
-    xi, _ = ip.goals_from(ws, loop.robot, tr.chi[-1, :2])
-    grid = rm.sampling_grid(ws, tr.chi[-1], HALF_WIDTH, xi, params=loop.params)
-    rng = np.random.default_rng(20140)
-    labels = [rm.basin_of(loop, ws, q) for q in grid.sample(rng, gamma_samples)]
-    return grid, rm.markov_bound(labels)
+def chain_estimate(scene: str, chain_samples: int) -> ec.ChainEstimate:
+    """Rows of (4.40) around every local minimum of ``scene`` (seeded, the same for all replicates)."""
+    ws, loop, tr = trapped_state(scene)
+    rng = np.random.default_rng(np.random.SeedSequence([CHAIN_SEED, chain_samples, len(scene)]))
+    return ec.estimate_chain(loop, ws, tr.chi[-1], rng, chain_samples, HALF_WIDTH)
 
 
 def run(point, seed):
-    ws, loop, tr = trapped_state()
-    rng = np.random.default_rng(seed)
-    trapped = rm.is_trapped(tr)
-    target, iterations, results = rm.escape_until_measured(loop, ws, tr.chi[-1], rng,
-                                                           n_milestones=int(point["n_milestones"]),
-                                                           half_width=HALF_WIDTH)
-    grid, chain = sampling(int(point["gamma_samples"]))
-    draws, draw_target = rm.escape_iterations(loop, ws, grid, rng)
-    last = results[-1]
-    return {
-        "trapped": trapped,
-        "target": int(target),
-        "reached_T1": target == 0,
-        "reached_T2": target == 1,
-        "roadmap_iterations": iterations,
-        "roadmap_nodes": last.roadmap.graph.number_of_nodes(),
-        "discarded_milestones": last.roadmap.discarded,
-        "draws": draws,
-        "draw_target": draw_target,
-        "gamma": chain["gamma"],
-        "bound": chain["bound"],
-        "escape_path_length": float(np.sum(np.linalg.norm(np.diff(last.path_states[:, :2], axis=0), axis=1))),
-    }
+    scene = str(point["scene"])
+    ws, loop, tr = trapped_state(scene)
+    roadmap_rng, chain_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    row = {"trapped": rm.is_trapped(tr) and not tr.measured}
+    if scene == "concave":  # Fig. 5.3: the roadmap escape itself
+        target, iterations, results = rm.escape_until_measured(loop, ws, tr.chi[-1], roadmap_rng,
+                                                               n_milestones=int(point["n_milestones"]),
+                                                               half_width=HALF_WIDTH)
+        last = results[-1]
+        row.update({
+            "target": int(target), "reached_T1": target == 0, "reached_T2": target == 1,
+            "roadmap_iterations": iterations, "roadmap_nodes": last.roadmap.graph.number_of_nodes(),
+            "discarded_milestones": last.roadmap.discarded,
+            "escape_path_length": float(np.sum(np.linalg.norm(np.diff(last.path_states[:, :2], axis=0), axis=1))),
+        })
+    est = chain_estimate(scene, int(point["chain_samples"]))
+    minima = ec.LocalMinima(list(est.minima))
+    escape = ec.draws_until_target(loop, ws, tr.chi[-1], chain_rng, HALF_WIDTH, minima=minima)
+    chain = est.chain()
+    row.update({
+        "draws": escape.draws, "draw_target": escape.target,
+        "visits_other_minima": int(sum(v != 0 for v in escape.visited)),
+        "n_minima": len(est.minima), "gamma": chain["gamma"], "bound": float(chain["bound"]),
+        "c_start": float(chain["c"][0]), "chain": est.to_json(),
+    })
+    return row
 
 
 def _higher_value(results: pd.DataFrame) -> ClaimResult:
+    results = results[results["scene"] == "concave"]
     n = len(results)
     k1, k2 = int(results["reached_T1"].astype(bool).sum()), int(results["reached_T2"].astype(bool).sum())
     _, (lo, hi) = newcombe_interval(k1, k2, n)
     return ClaimResult(
         claim="after escaping, the robot measures the higher-value target T1 (V=0.2) more often than T2 (V=0.1)",
         reproduced=bool(lo > 0), statistic="P(T1) - P(T2)", value=(k1 - k2) / n, ci95=(lo, hi),
-        details={"trials": n, "P_T1": k1 / n, "P_T2": k2 / n, "P_none": (n - k1 - k2) / n})
-
-
-def _bound(results: pd.DataFrame) -> ClaimResult:
-    mean, ci = t_interval(results["draws"])
-    bound = float(results["bound"].iloc[0])
-    return ClaimResult(
-        claim="mean number of milestone draws until a target basin does not exceed 1/(1 - gamma) (4.41) "
-              "(one-sided: the CI's lower end is below the bound)",
-        reproduced=bool(ci[0] <= bound), statistic="mean draws", value=mean, ci95=ci,
-        details={"bound": bound, "gamma": float(results["gamma"].iloc[0]),
+        details={"trials": n, "P_T1": k1 / n, "P_T2": k2 / n, "P_none": (n - k1 - k2) / n,
                  "mean_roadmap_iterations": float(results["roadmap_iterations"].mean())})
+
+
+def bound_interval(est: ec.ChainEstimate) -> dict:
+    """``gamma`` and ``1/(1 - gamma)`` with 95% intervals: Wilson intervals of the row sums of
+    ``B`` at the Bonferroni level ``1 - 0.05/n`` (a simultaneous 95% box), mapped through the
+    monotone ``max`` and ``1/(1 - .)``."""
+    n = len(est.counts)
+    in_h = est.counts[:, est.n_targets:].sum(axis=1)
+    cis = [stats.binomtest(int(k), int(N)).proportion_ci(1 - (1 - LEVEL) / n, method="wilson")
+           for k, N in zip(in_h, est.samples)]
+    g_lo, g_hi = max(c.low for c in cis), max(c.high for c in cis)
+    chain = est.chain()
+    inv = (lambda g: 1.0 / (1.0 - g) if g < 1 else np.inf)
+    return {"gamma": chain["gamma"], "gamma_ci95": (g_lo, g_hi), "bound": float(chain["bound"]),
+            "bound_ci95": (inv(g_lo), inv(g_hi)), "c": [float(v) for v in chain["c"]],
+            "row_sums": [float(v) for v in est.B.sum(axis=1)], "samples_per_row": [int(v) for v in est.samples],
+            "unsettled": [int(v) for v in est.unsettled], "minima": np.round(est.minima[:, :2], 2).tolist(),
+            "B": np.round(est.B, 4).tolist()}
+
+
+def chain_differences(draws, est: ec.ChainEstimate, seed: int = 0) -> dict:
+    """Bootstrap (``RESAMPLES``) of ``bound - mean(draws)`` and ``mean(draws) - c_0``: the draws
+    resampled with replacement, every row of ``[A B]`` from its multinomial; the two are
+    independent samples. Percentile 95% intervals."""
+    draws = np.asarray(draws, float)
+    rng = np.random.default_rng(seed)
+    means = draws[rng.integers(0, draws.size, (RESAMPLES, draws.size))].mean(axis=1)
+    chain = est.resample(rng, RESAMPLES)
+    q = [0.5 - LEVEL / 2, 0.5 + LEVEL / 2]
+    # inverted-CDF quantiles: resamples whose row never reached a target give an infinite bound
+    ci = (lambda x: tuple(float(v) for v in np.quantile(x, q, method="inverted_cdf")))
+    c = est.chain()
+    return {"slack": float(c["bound"] - draws.mean()), "slack_ci95": ci(chain["bound"] - means),
+            "vs_c": float(draws.mean() - c["c"][0]), "vs_c_ci95": ci(means - chain["c0"])}
+
+
+def _scenes(results: pd.DataFrame):
+    for scene, rows in results.groupby("scene", sort=False):
+        yield scene, rows, ec.ChainEstimate.from_json(rows["chain"].iloc[0])
+
+
+def _bound(results: pd.DataFrame) -> list[ClaimResult]:
+    out = []
+    for scene, rows, est in _scenes(results):
+        mean, ci = t_interval(rows["draws"])
+        diff = chain_differences(rows["draws"], est)
+        lo, hi = diff["slack_ci95"]
+        out.append(ClaimResult(
+            claim=f"{scene}: mean number of milestone draws until a C-target (including the successful one, "
+                  f"= c_i of (4.41)) does not exceed 1/(1 - gamma); not reproduced if the 95% CI of "
+                  f"bound - mean lies below 0",
+            reproduced=bool(hi >= 0), statistic="1/(1 - gamma) - mean draws", value=diff["slack"], ci95=(lo, hi),
+            details={"scene": scene, "trials": len(rows), "mean_draws": mean, "mean_draws_ci95": ci,
+                     "strictly_below": bool(lo > 0), "censored": int((rows["draw_target"] < 0).sum()),
+                     "mean_visits_other_minima": float(rows["visits_other_minima"].mean()),
+                     **bound_interval(est)}))
+    return out
+
+
+def _markov(results: pd.DataFrame) -> list[ClaimResult]:
+    out = []
+    for scene, rows, est in _scenes(results):
+        diff = chain_differences(rows["draws"], est)
+        lo, hi = diff["vs_c_ci95"]
+        c0 = float(est.chain()["c"][0])
+        out.append(ClaimResult(
+            claim=f"{scene}: the mean number of draws equals c_0 = sum_k C_(0,k), C = (I - B)^-1, of the "
+                  f"estimated chain (4.40) (the Markov model holds; 95% CI of the difference contains 0)",
+            reproduced=bool(lo <= 0 <= hi), statistic="mean draws - c_0", value=diff["vs_c"], ci95=(lo, hi),
+            details={"scene": scene, "c_0": c0, "mean_draws": float(rows["draws"].mean()), "trials": len(rows)}))
+    return out
 
 
 def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
@@ -100,11 +170,11 @@ def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ws, loop, tr = trapped_state()
+    ws, loop, tr = trapped_state("concave")
     rng = np.random.default_rng(0)
     _, _, res = rm.escape_until_measured(loop, ws, tr.chi[-1], rng, n_milestones=int(results["n_milestones"].iloc[0]))
     last = res[-1]
-    grid, _ = sampling(int(results["gamma_samples"].iloc[0]))
+    grid = ec.milestone_pdf(loop, ws, tr.chi[-1], HALF_WIDTH)
     fig, ax = plt.subplots(figsize=(6, 6))
     sc_ = ax.tricontourf(grid.centres[:, 0], grid.centres[:, 1], np.log1p(grid.potential), levels=20, cmap="viridis")
     fig.colorbar(sc_, ax=ax, label="log(1 + U)")
@@ -123,15 +193,37 @@ def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
     return [path]
 
 
+def plot_bound(results: pd.DataFrame, figures_dir) -> list:
+    """Per scene: measured mean draws (t CI), exact ``c_0`` of the estimated chain and the bound
+    ``1/(1 - gamma)`` (Wilson-Bonferroni CI) of (4.41)."""
+    plt = plots.pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for k, (scene, rows, est) in enumerate(_scenes(results)):
+        mean, (lo, hi) = t_interval(rows["draws"])
+        b = bound_interval(est)
+        ax.errorbar(k - 0.15, mean, yerr=[[mean - lo], [hi - mean]], fmt="o", c="C0", capsize=4,
+                    label="measured mean draws" if k == 0 else None)
+        ax.plot(k, b["c"][0], "s", c="C2", label="c_0 of the estimated chain (4.40)" if k == 0 else None)
+        blo, bhi = b["bound_ci95"]
+        ax.errorbar(k + 0.15, b["bound"], yerr=[[b["bound"] - blo], [bhi - b["bound"]]], fmt="v", c="C3",
+                    capsize=4, label="1/(1 - gamma) (4.41)" if k == 0 else None)
+    ax.set_xticks(range(results["scene"].nunique()), list(results["scene"].unique()))
+    ax.set_ylabel("milestone draws until a C-target")
+    ax.legend(loc="upper left")
+    return [plots.save_figure(fig, figures_dir, "ip_roadmap_bound.png")]
+
+
 STUDY = Study(
     name="ip-roadmap",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
-    grid={"n_milestones": [20], "gamma_samples": [200]},
-    quick_grid={"n_milestones": [20], "gamma_samples": [6]},
+    version="2",
+    grid={"scene": list(SCENES), "n_milestones": [20], "chain_samples": [600]},
+    quick_grid={"scene": list(SCENES), "n_milestones": [20], "chain_samples": [6]},
     run=run,
     replicates=100,
     quick_replicates=2,
     claims=(Claim("higher-value target reached more often after escape", "Fig. 5.3, (4.42)-(4.43)", _higher_value),
-            Claim("escape iterations below the 1/(1-gamma) bound", "(4.41)", _bound)),
-    plots=(plot_roadmap,),
+            Claim("escape iterations below the 1/(1-gamma) bound", "(4.41)", _bound),
+            Claim("escape iterations equal c_i of the estimated chain", "(4.40)-(4.41)", _markov)),
+    plots=(plot_roadmap, plot_bound),
 )
