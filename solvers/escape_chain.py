@@ -227,17 +227,19 @@ class Escape:
 
 def draws_until_target(loop: ip.ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
                        half_width: float = 12.0, settling: Settling = Settling(), minima=None,
-                       max_draws: int = 200) -> Escape:
+                       max_draws: int = 200, pdf=None) -> Escape:
     """Simulate the chain with the real closed loop: draw a milestone from ``f_q`` around the
     robot's current rest state, run the IP controller from it, and repeat from where it settles
     (the density is re-centred on the actual rest state, not on a representative ``q~_l``, so
     comparing the mean with ``c`` tests the Markov assumption of (4.37)). ``minima`` (a
-    :class:`LocalMinima`, not modified) only labels the visits."""
+    :class:`LocalMinima`, not modified) only labels the visits; ``pdf(chi) -> SamplingGrid``
+    replaces :func:`milestone_pdf` (e.g. a memoised one)."""
+    pdf = pdf or (lambda state: milestone_pdf(loop, workspace, state, half_width))
     chi = np.asarray(trapped_chi, float)
     visited = []
     for k in range(1, max_draws + 1):
         visited.append(-1 if minima is None else minima.index(chi, register=False))
-        q = milestone_pdf(loop, workspace, chi, half_width).sample(rng, 1)[0]
+        q = pdf(chi).sample(rng, 1)[0]
         out = converge(loop, workspace, q, settling)
         if out.target >= 0:
             return Escape(k, out.target, tuple(visited))

@@ -14,11 +14,9 @@ free part of ``Q`` (one vectorised CasADi call), a cell is drawn with probabilit
 proportional to ``exp(-U)`` times its area and the position is uniform inside it; the
 heading is uniform (``U`` does not depend on ``theta``).
 
-Markov chain (4.37)-(4.41): a sampled milestone lies in ``g_j`` if the IP controller started
-there (at rest, heading along ``alpha``) converges to target ``j``, and in ``h`` (a local
-minimum) otherwise. ``gamma`` is the largest row sum of ``B`` (here the probability under
-``f_q`` of drawing a milestone in ``h``), and the expected number of draws before reaching a
-``g`` region is at most ``1/(1 - gamma)`` (4.41).
+Markov chain (4.37)-(4.41): :func:`absorbing_chain` gives ``C = (I - B)^-1``, ``c`` and the
+bound ``1/(1 - gamma)`` (4.41); :mod:`sensorplan.solvers.escape_chain` estimates ``B`` row by
+row from closed-loop runs (one row per local minimum) and simulates the sampling chain.
 """
 from __future__ import annotations
 
@@ -221,16 +219,6 @@ def basin_of(loop: ip.ClosedLoop, workspace: Workspace, q, t_final: float = 40.0
     return min(tr.measured) if tr.measured else -1
 
 
-def markov_bound(labels) -> dict:
-    """``gamma`` and the bound ``1/(1 - gamma)`` of (4.41) from basin labels of milestones drawn
-    from (4.29) (one local minimum: ``B = [p(h, h)]``, ``gamma = p(h, h)``)."""
-    labels = np.asarray(labels)
-    gamma = float(np.mean(labels < 0))
-    bound = np.inf if gamma >= 1 else 1.0 / (1.0 - gamma)
-    return {"gamma": gamma, "bound": bound,
-            "p_target": {int(j): float(np.mean(labels == j)) for j in np.unique(labels[labels >= 0])}}
-
-
 def absorbing_chain(B: np.ndarray) -> dict:
     """Fundamental matrix ``C = (I - B)^-1`` of (4.40)-(4.41), ``c = C 1`` and ``gamma = max(B 1)``."""
     B = np.asarray(B, float)
@@ -239,17 +227,6 @@ def absorbing_chain(B: np.ndarray) -> dict:
     C = np.linalg.inv(np.eye(len(B)) - B)
     gamma = float(np.max(B.sum(axis=1)))
     return {"C": C, "c": C.sum(axis=1), "gamma": gamma, "bound": 1.0 / (1.0 - gamma)}
-
-
-def escape_iterations(loop: ip.ClosedLoop, workspace: Workspace, grid: SamplingGrid, rng: np.random.Generator,
-                      max_draws: int = 50) -> tuple[int, int]:
-    """Draw milestones from (4.29) until one lies in a target's basin: ``(draws, target)``."""
-    for k in range(1, max_draws + 1):
-        q = grid.sample(rng, 1)[0]
-        j = basin_of(loop, workspace, q)
-        if j >= 0:
-            return k, j
-    return max_draws, -1
 
 
 @dataclass

@@ -47,7 +47,7 @@ def test_quick_study_runs_and_plots(module, tmp_path):
 
 @pytest.mark.slow
 def test_roadmap_figure(tmp_path):
-    table = pd.DataFrame([{"n_milestones": 20, "gamma_samples": 6}])
+    table = pd.DataFrame([{"n_milestones": 20, "chain_samples": 6}])
     assert ip_roadmap.plot_roadmap(table, tmp_path)[0].exists()
 
 

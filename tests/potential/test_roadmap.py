@@ -61,9 +61,3 @@ def test_absorbing_chain_matches_simulation():
     assert np.mean(visits) == pytest.approx(chain["c"][0], rel=0.05)
     with pytest.raises(InputError):
         rm.absorbing_chain(np.ones(3))
-
-
-def test_markov_bound_from_labels():
-    out = rm.markov_bound([-1, 0, 0, 1])
-    assert out["gamma"] == 0.25 and out["bound"] == pytest.approx(4 / 3)
-    assert out["p_target"] == {0: 0.5, 1: 0.25}
