@@ -68,9 +68,11 @@ def converge(loop: ip.ClosedLoop, workspace: Workspace, q, settling: Settling = 
     xi, beta = ip.goals_from(workspace, loop.robot, q[:2])
     chi = np.r_[q[:3], 0.0]
     elapsed = 0.0
-    steps = int(round(settling.window / 0.05))
+    dt = 0.05  # the 20 Hz loop of 5.1
+    steps = int(round(settling.window / dt))
     while True:
-        tr = ip.simulate(loop, workspace, chi, t_final=settling.chunk, xi=xi, beta=beta, stop_when_measured=True)
+        tr = ip.simulate(loop, workspace, chi, t_final=settling.chunk, dt=dt, xi=xi, beta=beta,
+                         stop_when_measured=True)
         elapsed += settling.chunk
         if tr.measured:
             return Convergence(min(tr.measured, key=tr.measured.get), tr.chi[-1], True)

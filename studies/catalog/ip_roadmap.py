@@ -122,7 +122,10 @@ def chain_differences(draws, est: ec.ChainEstimate, seed: int = 0) -> dict:
     # inverted-CDF quantiles: resamples whose row never reached a target give an infinite bound
     ci = (lambda x: tuple(float(v) for v in np.quantile(x, q, method="inverted_cdf")))
     c = est.chain()
-    return {"slack": float(c["bound"] - draws.mean()), "slack_ci95": ci(chain["bound"] - means),
+    slack = chain["bound"] - means
+    # one-sided bootstrap p-values (percentile duality): of "mean > bound" and of "mean < bound"
+    return {"slack": float(c["bound"] - draws.mean()), "slack_ci95": ci(slack),
+            "p_exceeds": float(np.mean(slack >= 0)), "p_below": float(np.mean(slack <= 0)),
             "vs_c": float(draws.mean() - c["c"][0]), "vs_c_ci95": ci(means - chain["c0"])}
 
 
@@ -143,7 +146,8 @@ def _bound(results: pd.DataFrame) -> list[ClaimResult]:
                   f"bound - mean lies below 0",
             reproduced=bool(hi >= 0), statistic="1/(1 - gamma) - mean draws", value=diff["slack"], ci95=(lo, hi),
             details={"scene": scene, "trials": len(rows), "mean_draws": mean, "mean_draws_ci95": ci,
-                     "strictly_below": bool(lo > 0), "censored": int((rows["draw_target"] < 0).sum()),
+                     "strictly_below": bool(lo > 0), "p_one_sided_mean_exceeds_bound": diff["p_exceeds"],
+                     "p_one_sided_mean_below_bound": diff["p_below"], "censored": int((rows["draw_target"] < 0).sum()),
                      "mean_visits_other_minima": float(rows["visits_other_minima"].mean()),
                      **bound_interval(est)}))
     return out
