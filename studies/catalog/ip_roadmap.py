@@ -8,8 +8,8 @@ follows the escape path, resumes the IP controller and records the target measur
 scenes (``two-traps``: a shallow and a deep trap before one target) also run the sampling
 chain of (4.37): draw one milestone from exp(-U) around the robot's rest state, run the IP
 controller from it, repeat from where it settles, and count the draws up to and including the
-first that leads to a C-target (the count ``c_i`` of (4.41), which includes the start). The
-rows of ``[A B]`` (4.40) are estimated once per scene from ``chain_samples`` milestones around
+first that leads to a C-target (the count ``c_i`` of (4.41), which includes the start). Each
+replicate runs ``chains`` independent chains. The rows of ``[A B]`` (4.40) are estimated once per scene from ``chain_samples`` milestones around
 each local minimum found (fixed seed), giving ``gamma``, ``1/(1 - gamma)`` and the exact ``c``.
 """
 from __future__ import annotations
@@ -69,11 +69,13 @@ def run(point, seed):
         })
     est = chain_estimate(scene, int(point["chain_samples"]))
     minima = ec.LocalMinima(list(est.minima))
-    escape = ec.draws_until_target(loop, ws, tr.chi[-1], chain_rng, HALF_WIDTH, minima=minima)
+    escapes = [ec.draws_until_target(loop, ws, tr.chi[-1], chain_rng, HALF_WIDTH, minima=minima)
+               for _ in range(int(point["chains"]))]
     chain = est.chain()
     row.update({
-        "draws": escape.draws, "draw_target": escape.target,
-        "visits_other_minima": int(sum(v != 0 for v in escape.visited)),
+        "draws": float(np.mean([e.draws for e in escapes])), "draws_max": max(e.draws for e in escapes),
+        "censored_chains": sum(e.target < 0 for e in escapes),
+        "visits_other_minima": float(np.mean([sum(v != 0 for v in e.visited) for e in escapes])),
         "n_minima": len(est.minima), "gamma": chain["gamma"], "bound": float(chain["bound"]),
         "c_start": float(chain["c"][0]), "chain": est.to_json(),
     })
@@ -143,11 +145,12 @@ def _bound(results: pd.DataFrame) -> list[ClaimResult]:
         out.append(ClaimResult(
             claim=f"{scene}: mean number of milestone draws until a C-target (including the successful one, "
                   f"= c_i of (4.41)) does not exceed 1/(1 - gamma); not reproduced if the 95% CI of "
-                  f"bound - mean lies below 0",
+                  f"bound - mean lies below 0 (unit: a trial, the mean of `chains` independent chains)",
             reproduced=bool(hi >= 0), statistic="1/(1 - gamma) - mean draws", value=diff["slack"], ci95=(lo, hi),
             details={"scene": scene, "trials": len(rows), "mean_draws": mean, "mean_draws_ci95": ci,
                      "strictly_below": bool(lo > 0), "p_one_sided_mean_exceeds_bound": diff["p_exceeds"],
-                     "p_one_sided_mean_below_bound": diff["p_below"], "censored": int((rows["draw_target"] < 0).sum()),
+                     "p_one_sided_mean_below_bound": diff["p_below"], "chains_per_trial": int(rows["chains"].iloc[0]),
+                     "censored_chains": int(rows["censored_chains"].sum()), "longest_chain": int(rows["draws_max"].max()),
                      "mean_visits_other_minima": float(rows["visits_other_minima"].mean()),
                      **bound_interval(est)}))
     return out
@@ -220,9 +223,9 @@ def plot_bound(results: pd.DataFrame, figures_dir) -> list:
 STUDY = Study(
     name="ip-roadmap",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
-    version="2",
-    grid={"scene": list(SCENES), "n_milestones": [20], "chain_samples": [600]},
-    quick_grid={"scene": list(SCENES), "n_milestones": [20], "chain_samples": [6]},
+    version="3",
+    grid={"scene": list(SCENES), "n_milestones": [20], "chain_samples": [1000], "chains": [4]},
+    quick_grid={"scene": list(SCENES), "n_milestones": [20], "chain_samples": [6], "chains": [1]},
     run=run,
     replicates=100,
     quick_replicates=2,
