@@ -75,7 +75,9 @@ class NetworkFunctions:
 
 
 def network_functions(problem: SwitchedProblem, scales: Scales, critic_hidden, actor_hidden,
-                      mode_hidden) -> NetworkFunctions:
+                      mode_hidden, anchored: bool = False) -> NetworkFunctions:
+    """The scaled networks; ``anchored``: critic and actor outputs minus their value at ``x = 0`` (same k),
+    so that ``lambda(0, k) = 0`` and ``c(0, k) = 0`` hold exactly (regulators, see :func:`origin_is_equilibrium`)."""
     n, m, E, N = problem.n_states, problem.n_controls, problem.n_modes, problem.N
     critic_net = MLP(n + 1, n, tuple(critic_hidden), "critic")
     actor_net = MLP(n + 1, m, tuple(actor_hidden), "actor")
@@ -87,8 +89,9 @@ def network_functions(problem: SwitchedProblem, scales: Scales, critic_hidden, a
     wl = ca.SX.sym("w_lambda", critic_net.n_weights)
     wc = ca.SX.sym("w_c", actor_net.n_weights)
     wa = ca.SX.sym("w_a", mode_net.n_weights)
-    lam = ca.DM(scales.lambda_scale) * critic_net.expression(z, wl)
-    raw_u = actor_net.expression(z, wc)
+    z0 = ca.vertcat(ca.DM.zeros(n), k / N)
+    lam = ca.DM(scales.lambda_scale) * (critic_net.expression(z, wl) - (critic_net.expression(z0, wl) if anchored else 0))
+    raw_u = actor_net.expression(z, wc) - (actor_net.expression(z0, wc) if anchored else 0)
     if problem.u_max is None:
         u = ca.DM(scales.u_scale) * raw_u
     else:
@@ -100,6 +103,24 @@ def network_functions(problem: SwitchedProblem, scales: Scales, critic_hidden, a
         ca.Function("actor", [x, k, wc], [u], ["x", "k", "w"], ["u"]),
         ca.Function("mode_actor", [x, xi, k, wa], [logits], ["x", "xi", "k", "w"], ["logits"]),
     )
+
+
+def origin_is_equilibrium(problem: SwitchedProblem, tol: float = 1e-12) -> bool:
+    """True if ``x = 0, u = 0`` is an equilibrium of every mode where every ``L_nu`` and phi vanish with their gradients.
+
+    A regulator such as (6.15)-(6.17). Then for every policy with ``c(0, k) = 0`` the DHP recurrence
+    (6.7)-(6.8) gives ``lambda(0, k) = 0`` at every k (induction from ``dphi/dx(0) = 0``), and with
+    nonnegative costs ``u = 0`` is optimal at ``x = 0``: the ``anchored`` networks of
+    :func:`network_functions` build both facts in. Checked by AD of the problem's functions at that one point.
+    """
+    n, m = problem.n_states, problem.n_controls
+    x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
+    phi = problem.terminal(x)
+    checks = [phi, ca.gradient(phi, x)]
+    for f, L in zip(problem.dynamics, problem.stage):
+        checks += [f(x, u), L(x, u), ca.gradient(L(x, u), ca.vertcat(x, u))]
+    values = ca.Function("at_origin", [x, u], [ca.vertcat(*checks)])(np.zeros(n), np.zeros(m))
+    return bool(np.all(np.abs(np.asarray(values)) <= tol))
 
 
 def _next_costate(problem, nets, x_next, k_next, w_lambda, last):

@@ -12,7 +12,9 @@ One cycle ``l`` (Fig. 6.1):
    between ``lambda^xi(x(k), k)`` and the dual-heuristic target of (6.7)
    ``L_x + c_x' L_u + (f_x + f_u c_x)' lambda(k+1)``, with ``lambda(k+1)`` from the
    critic of the next mode ``xi(k+1) = nu(k)`` and the boundary condition (6.8)
-   ``lambda(N) = dphi/dx`` (NOTES: the printed (6.14) is garbled);
+   ``lambda(N) = dphi/dx`` (NOTES: the printed (6.14) is garbled); by default the
+   target is the exact solution of that recurrence along the trajectory (6.23) and
+   the squared distance is relative (``critic_target``, ``critic_weighting``);
 3. actor adaptation (B.2): ``M`` iterations of (6.13) for every mode at every
    visited state;
 4. discrete actor: a greedy forward pass choosing ``nu(k)`` by the Hamiltonian
@@ -26,7 +28,9 @@ What the learner uses: the states it simulates, the values of ``L_nu`` and the
 AD derivatives ``L_x, L_u, f_x, f_u, dphi/dx`` at those states and at the
 one-step candidates ``f_nu(x(k), c_nu(x(k), k))``; never the matrices of an LQ
 problem, a Riccati solution or the optimum (the LQ-specific initialisations
-(6.21) and ``"lqr"`` use the matrices, as the dissertation's (6.21) does).
+(6.21) and ``"lqr"`` use the matrices, as the dissertation's (6.21) does). With
+``anchor="auto"`` it also evaluates ``f_nu, L_nu, phi`` and their gradients once at
+``x = 0, u = 0`` to decide whether the origin is a regulator's equilibrium.
 """
 from __future__ import annotations
 
@@ -41,11 +45,20 @@ from sensorplan.solvers.adp_problem import SwitchedProblem, from_switched_lq
 INITIALISATIONS = ("6.21", "lqr", "zero")
 CRITIC_TARGETS = ("bootstrap", "backward")
 OPTIMISERS = ("gd", "adam")
+CRITIC_WEIGHTINGS = ("absolute", "relative")
+ANCHORS = ("none", "origin", "auto")
 
 
 @dataclass(frozen=True)
 class ADPOptions:
-    """Settings of hybrid ADP; the defaults are those of Section 6.3.
+    """Settings of hybrid ADP.
+
+    The defaults keep the settings stated in Section 6.3 (critic 2 x 30 and actors 2 x 10
+    tanh units, rates 5e-2, T = 400 and M = 100 iterations per cycle, init (6.21)) and
+    change four choices the print leaves open or that fail on the chapter-6 example
+    (``docs/deviations.md``): the critic target is the exact solution of (6.23), steps are
+    Adam steps, the critic loss is relative and the networks are anchored at the origin
+    of a regulator. ``preset("dissertation")`` is Appendix B as printed.
 
     Attributes
     ----------
@@ -84,6 +97,13 @@ class ADPOptions:
         size ``rate`` on the same gradients.
     jit : bool
         JIT-compile the critic and actor updates (C compiler; faster cycles, slower start).
+    critic_weighting : {"absolute", "relative"}
+        Weights of the samples in the critic loss: ``"absolute"`` (B.1) or ``"relative"``
+        (``1 / |lambda_target(k)|^2``, see :meth:`HybridADP.sample_weights`).
+    anchor : {"none", "origin", "auto"}
+        ``"origin"``: critic and actor networks output exactly 0 at ``x = 0`` (their value at
+        ``(0, k)`` is subtracted); ``"auto"``: so when the origin is an equilibrium of every mode
+        with zero cost gradients (:func:`sensorplan.solvers.adp_functions.origin_is_equilibrium`).
     """
 
     critic_hidden: tuple = (30, 30)
@@ -101,16 +121,22 @@ class ADPOptions:
     classifier_iterations: int = 300
     init_iterations: int = 500
     jit: bool = False
-    critic_target: str = "bootstrap"
+    critic_target: str = "backward"
     n_rollouts: int = 1
     exploration: float = 0.2
-    optimiser: str = "gd"
+    optimiser: str = "adam"
+    critic_weighting: str = "relative"
+    anchor: str = "auto"
 
     def __post_init__(self):
         if self.init not in INITIALISATIONS:
             raise InputError("init", f"expected one of {INITIALISATIONS}, got {self.init!r}")
         if self.critic_target not in CRITIC_TARGETS:
             raise InputError("critic_target", f"expected one of {CRITIC_TARGETS}, got {self.critic_target!r}")
+        if self.critic_weighting not in CRITIC_WEIGHTINGS:
+            raise InputError("critic_weighting", f"expected one of {CRITIC_WEIGHTINGS}, got {self.critic_weighting!r}")
+        if self.anchor not in ANCHORS:
+            raise InputError("anchor", f"expected one of {ANCHORS}, got {self.anchor!r}")
         if self.optimiser not in OPTIMISERS:
             raise InputError("optimiser", f"expected one of {OPTIMISERS}, got {self.optimiser!r}")
         for name in ("eta", "epsilon"):
@@ -121,13 +147,16 @@ class ADPOptions:
                 raise InputError(name, "must be a positive integer")
 
 
-#: Named settings: ``"dissertation"`` is Section 6.3 / Appendix B as printed (the defaults);
-#: ``"backward-adam"`` is the variant that reaches the chapter-6 optimum in our runs: the critic
-#: fitted to the exact solution of (6.23) (Lemma 1's ``T >> 1`` limit), Adam steps, a smaller
-#: critic rate and ``M = 400`` actor iterations.
+#: Named settings. ``"default"``: the defaults of :class:`ADPOptions`. ``"dissertation"``: Section 6.3 /
+#: Appendix B as printed (bootstrapped DHP target recomputed every iteration, plain gradient steps,
+#: absolute critic loss, plain networks). ``"backward-adam"``: the earlier variant (exact (6.23) target,
+#: Adam, critic rate 1e-2, ``M = 400``, absolute loss, plain networks).
 PRESETS = {
-    "dissertation": {},
-    "backward-adam": {"critic_target": "backward", "optimiser": "adam", "eta": 1e-2, "epsilon": 5e-2, "M": 400},
+    "default": {},
+    "dissertation": {"critic_target": "bootstrap", "optimiser": "gd", "critic_weighting": "absolute",
+                     "anchor": "none"},
+    "backward-adam": {"critic_target": "backward", "optimiser": "adam", "eta": 1e-2, "epsilon": 5e-2, "M": 400,
+                      "critic_weighting": "absolute", "anchor": "none"},
 }
 
 
@@ -196,8 +225,9 @@ class HybridADP:
 
     def __init__(self, problem: SwitchedProblem, options: ADPOptions, scales: fns.Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
+        anchored = options.anchor == "origin" or (options.anchor == "auto" and fns.origin_is_equilibrium(problem))
         self.nets = fns.network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
-                                          options.mode_hidden)
+                                          options.mode_hidden, anchored)
         N, R = problem.N, options.n_rollouts
         S = N * R
         self.dhp_terms = fns.dhp_terms_function(problem, self.nets).map(S, "serial")
@@ -280,9 +310,25 @@ class HybridADP:
         for _ in range(self.options.T):
             if self.options.critic_target == "bootstrap":
                 targets = self.critic_targets(w.critic, X_next, self.k_all + 1, next_mode, self.last_all, b, A)
-            g, res = self.critic_gradient(w.critic, X, self.k_all, targets, mask)
+            weighted = mask * self.sample_weights(np.asarray(targets))
+            g, res = self.critic_gradient(w.critic, X, self.k_all, targets, weighted)
             w.critic, residual = optimiser.step(w.critic, np.asarray(g)), float(res)
         return residual
+
+    def sample_weights(self, targets: np.ndarray) -> np.ndarray:
+        """Weights (1, S) of the samples in the critic loss, mean 1.
+
+        ``"absolute"``: all 1. ``"relative"``: ``1 / max(|lambda_target(k)|, 1e-3 max_k |lambda_target|)^2``
+        (norms of the ``s_lambda``-scaled targets), so that the loss measures relative costate
+        errors: the mode comparison (6.11) at step k resolves value differences of the size of
+        ``lambda(k+1)' (x_1(k+1) - x_2(k+1))``, which shrink with the state, whereas an absolute
+        loss leaves errors of the size of the largest costates everywhere.
+        """
+        if self.options.critic_weighting == "absolute":
+            return np.ones((1, targets.shape[1]))
+        size = np.linalg.norm(targets / self.scales.lambda_scale[:, None], axis=0)
+        weights = 1.0 / np.maximum(size, 1e-3 * max(size.max(), 1e-300)) ** 2
+        return (weights / weights.mean()).reshape(1, -1)
 
     # -- actor adaptation (B.2) -------------------------------------------------------------------
     def adapt_actors(self, w: Weights, rolls: list) -> None:

@@ -1,12 +1,14 @@
 """Study ``hybrid-adp``: hybrid ADP (Section 6.2, App. B) on the chapter-6 switched LQ example.
 
 Swept: learning rate (``eta = epsilon``), critic width, the learner variant and
-the horizon; replicates are seeds. ``variant = "dissertation"`` is Appendix B as
-printed (bootstrapped DHP critic target, plain gradient steps, one trajectory
-per cycle); ``"backward-adam"`` uses the exact solution of (6.23) as critic
-target (the T >> 1 limit of Lemma 1), Adam steps (critic rate 1e-2; the swept
-rate is the actor's) and M = 400. Each run measures the cost
-(6.17) of the policy per cycle against the exact switched-LQR optimum
+the horizon; replicates are seeds. ``variant = "default"`` is the toolkit default
+(the settings of 6.3 with the exact solution of (6.23) as critic target, Adam
+steps, a relative critic loss and networks anchored at the regulator's origin);
+``"dissertation"`` is Appendix B as printed (bootstrapped DHP critic target, plain
+gradient steps, one trajectory per cycle); ``"backward-adam"`` is the earlier
+variant (exact (6.23) target, Adam, critic rate 1e-2 and the swept rate for the
+actor, M = 400, absolute loss, plain networks). Each run measures the cost (6.17)
+of the policy per cycle against the exact switched-LQR optimum
 (:func:`sensorplan.solvers.switched_lqr.solve_exact`), the cycles needed to come
 within 1 %, the final gap, divergence, and the switching instants.
 """
@@ -56,7 +58,8 @@ def options_for(point) -> ADPOptions:
     width = int(point["critic_width"])
     variant = dict(PRESETS[point["variant"]])
     rates = {"epsilon": rate} if "eta" in variant else {"eta": rate, "epsilon": rate}
-    return ADPOptions(**{**variant, **size, **rates, "critic_hidden": (width, width),
+    # JIT pays at full size (same compiled code for every seed: same seed, same numbers)
+    return ADPOptions(**{**variant, **size, **rates, "critic_hidden": (width, width), "jit": not quick,
                          "max_cycles": int(point.get("max_cycles", MAX_CYCLES)), "tol": 0.0})
 
 
@@ -92,22 +95,34 @@ def _numbers(values) -> list:
     return [float(v) if np.isfinite(v) else None for v in values]
 
 
-def _default_rows(results: pd.DataFrame) -> pd.DataFrame:
-    rows = results[(results["variant"] == "dissertation") & np.isclose(results["learning_rate"], 5e-2)
-                   & (results["critic_width"] == 30)]
-    return rows if len(rows) else results[results["variant"] == "dissertation"]
+def _default_rows(results: pd.DataFrame, variant: str = "default") -> pd.DataFrame:
+    """Runs of ``variant`` at the rates (5e-2) and critic width (30) of Section 6.3 (any, if none)."""
+    rows = results[results["variant"] == variant]
+    at_defaults = rows[np.isclose(rows["learning_rate"], 5e-2) & (rows["critic_width"] == 30)]
+    return at_defaults if len(at_defaults) else rows
+
+
+def _within_five_cycles(rows: pd.DataFrame, statement: str) -> ClaimResult:
+    ok = (rows["cycles_to_1pct"] <= 5).fillna(False)
+    k, n = int(ok.sum()), len(rows)
+    return ClaimResult(statement, n > 0 and k >= 0.8 * n, "fraction of seeds within 1% by cycle 5", k / max(n, 1),
+                       wilson_interval(k, n)[1],
+                       {"n_seeds": n, "gap_at_cycle_5": _numbers(rows["gap_c5"]),
+                        "final_gap": _numbers(rows["final_gap"]), "cycles_to_1pct": _numbers(rows["cycles_to_1pct"])})
 
 
 def claim_fig_6_3(results: pd.DataFrame) -> ClaimResult:
-    """Fig. 6.3: the cost converges to the optimum within five cycles (default settings of 6.3)."""
-    rows = _default_rows(results)
-    ok = (rows["cycles_to_1pct"] <= 5).fillna(False)
-    k, n = int(ok.sum()), len(rows)
-    return ClaimResult("hybrid ADP (default settings of 6.3) comes within 1% of the exact optimum within 5 cycles",
-                       n > 0 and k >= 0.8 * n, "fraction of seeds within 1% by cycle 5", k / max(n, 1),
-                       wilson_interval(k, n)[1],
-                       {"n_seeds": n, "gap_at_cycle_5": _numbers(rows["gap_c5"]),
-                        "final_gap": _numbers(rows["final_gap"])})
+    """Fig. 6.3: the cost converges to the optimum within five cycles (toolkit defaults, settings of 6.3)."""
+    return _within_five_cycles(_default_rows(results),
+                               "hybrid ADP (defaults: the settings of 6.3, exact (6.23) critic target, Adam, relative "
+                               "critic loss, anchored networks) comes within 1% of the exact optimum within 5 cycles")
+
+
+def claim_fig_6_3_as_printed(results: pd.DataFrame) -> ClaimResult:
+    """Fig. 6.3 with Appendix B as printed (``preset("dissertation")``)."""
+    return _within_five_cycles(_default_rows(results, "dissertation"),
+                               "hybrid ADP as printed (Appendix B, settings of 6.3) comes within 1% of the exact "
+                               "optimum within 5 cycles")
 
 
 def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult:
@@ -117,7 +132,8 @@ def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult:
     k, n = int(ok.sum()), len(rows)
     return ClaimResult("default ADP within 1% of the optimum within 10 cycles and switching instants within 2 steps",
                        n > 0 and k >= 0.8 * n, "fraction of seeds", k / max(n, 1), wilson_interval(k, n)[1],
-                       {"final_gap": _numbers(rows["final_gap"]), "switch_error": _numbers(rows["switch_error"])})
+                       {"final_gap": _numbers(rows["final_gap"]), "switch_error": _numbers(rows["switch_error"]),
+                        "cycles_to_1pct": _numbers(rows["cycles_to_1pct"])})
 
 
 def claim_divergence(results: pd.DataFrame) -> ClaimResult:
@@ -170,16 +186,18 @@ STUDY = Study(
     description=__doc__.split("\n\n")[1].replace("\n", " "),
     grid={"horizon": [100], "variant": list(VARIANTS), "learning_rate": [5e-3, 5e-2, 0.5, 5.0],
           "critic_width": [10, 30]},
-    quick_grid={"horizon": [20], "variant": ["dissertation"], "learning_rate": [5e-2, 50.0],
+    quick_grid={"horizon": [20], "variant": ["default", "dissertation"], "learning_rate": [5e-2, 50.0],
                 "critic_width": [30], "max_cycles": [3]},
     run=run,
     replicates=10,
     quick_replicates=1,
     claims=(
         Claim("The cost converges to the SDRE optimum within five cycles", "Fig. 6.3", claim_fig_6_3),
+        Claim("The cost converges to the SDRE optimum within five cycles (Appendix B as printed)", "Fig. 6.3",
+              claim_fig_6_3_as_printed),
         Claim("Within 1% in 10 cycles for >= 8/10 seeds, switching instants within 2 steps", "ours", claim_ten_cycles),
         Claim("Learning rates above 2/((L1 L2 + L3) L4) lose convergence", "Remark 3", claim_divergence),
     ),
     plots=(plot_costs, plot_trajectories),
-    version="1",
+    version="2",
 )

@@ -14,20 +14,42 @@ def _instants(modes):
     return list(np.flatnonzero(modes[1:] != modes[:-1]) + 1)
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not reproduced with the defaults of 6.3: gaps ~11% (docs/deviations.md)")
-def test_default_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
-    switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
-    lq = chapter6_example()
-    exact = switched_lqr.solve_exact(lq)
-    good = 0
+def _ten_seed_table(options, exact):
+    """Per seed: gaps per cycle, first cycle within 1%, switching instants, and whether the issue's line holds."""
+    rows = []
     for seed in range(10):
-        result = solve_switched_lq_adp(lq, ADPOptions(max_cycles=10, tol=0.0), seed)
-        costs = np.array([h.cost for h in result.history])
+        result = solve_switched_lq_adp(chapter6_example(), options, seed)
+        gaps = np.array([h.cost for h in result.history]) / exact.cost - 1
         a, b = _instants(result.rollout.modes), _instants(exact.modes)
         instants_ok = len(a) == len(b) and all(abs(i - j) <= 2 for i, j in zip(a, b))
-        good += bool(costs.min() <= 1.01 * exact.cost and instants_ok)
-    assert good >= 8
+        within = np.flatnonzero(gaps <= 0.01)
+        first = int(within[0]) if within.size else None
+        rows.append((seed, gaps, first, a, first is not None and instants_ok))
+        print(f"seed {seed}: gap at cycle 10 {100 * gaps[-1]:.4f} %, first within 1 % at cycle {first}, "
+              f"switching instants {[int(i) for i in a]}")
+    return rows
+
+
+@pytest.mark.slow
+def test_default_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
+    """The issue's line with the defaults (settings of 6.3; docs/deviations.md). Measured 2026-12-12:
+    10/10 seeds, within 1 % from cycle 3, gaps at cycle 10 <= 0.06 %, instants within 2 steps of (19, 34, 96)."""
+    switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
+    exact = switched_lqr.solve_exact(chapter6_example())
+    rows = _ten_seed_table(ADPOptions(max_cycles=10, tol=0.0, jit=True), exact)
+    assert sum(ok for *_, ok in rows) >= 8
+    assert sum(first is not None and first <= 5 for _, _, first, _, _ in rows) >= 8  # Fig. 6.3: within five cycles
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="Appendix B as printed: gaps ~11% (docs/deviations.md)")
+def test_printed_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
+    switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
+    from sensorplan.solvers.hybrid_adp import preset
+
+    exact = switched_lqr.solve_exact(chapter6_example())
+    rows = _ten_seed_table(preset("dissertation", max_cycles=10, tol=0.0, jit=True), exact)
+    assert sum(ok for *_, ok in rows) >= 8
 
 
 @pytest.mark.slow
@@ -41,7 +63,8 @@ def test_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_problem():
 
 @pytest.mark.slow
 def test_backward_adam_variant_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
-    """Measured 2026-12-12: 10/10 seeds within 1% from cycle 2; switching instants within 2 steps for 4-5/10."""
+    """The earlier variant (absolute loss, plain networks). Measured 2026-12-12: 10/10 seeds within 1% from
+    cycle 2; switching instants within 2 steps for 4/10."""
     switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
     from sensorplan.solvers.hybrid_adp import preset
 

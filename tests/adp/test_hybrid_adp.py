@@ -124,6 +124,47 @@ def test_identical_seeds_give_identical_results():
     np.testing.assert_array_equal(a.rollout.u, b.rollout.u)
 
 
+def test_anchored_networks_vanish_at_the_origin_of_a_regulator(lq_learner):
+    """The chapter-6 problem is a regulator, so by default critic and actors output exactly 0 at x = 0;
+    the nonlinear sensor problem is not, and its networks stay plain."""
+    _, learner, w = lq_learner
+    assert fns.origin_is_equilibrium(learner.problem)
+    assert not fns.origin_is_equilibrium(from_model(SwitchedSensor(N=5)))
+    rng = np.random.default_rng(4)
+    for k in (0.0, 7.0, 19.0):
+        wl, wc = learner.nets.critic_net.initial_weights(rng), learner.nets.actor_net.initial_weights(rng)
+        np.testing.assert_array_equal(np.asarray(learner.nets.critic(np.zeros(2), k, wl)).ravel(), 0.0)
+        np.testing.assert_array_equal(np.asarray(learner.nets.actor(np.zeros(2), k, wc)).ravel(), 0.0)
+        assert np.abs(np.asarray(learner.nets.critic(np.array([0.1, -0.2]), k, wl))).max() > 0
+    plain = H.HybridADP(learner.problem, H.ADPOptions(**SMALL, anchor="none"), learner.scales)
+    assert np.abs(np.asarray(plain.nets.critic(np.zeros(2), 3.0, w.critic[:, 0]))).max() > 0
+
+
+def test_relative_critic_weights_normalise_the_costate_errors(lq_learner):
+    _, learner, _ = lq_learner
+    s = learner.scales.lambda_scale
+    targets = np.column_stack([s * 1.0, s * 0.1, s * 0.01, s * 1e-9])  # |.| = sqrt(2), ..., below the floor
+    weights = learner.sample_weights(targets).ravel()
+    assert weights.mean() == pytest.approx(1.0)
+    np.testing.assert_allclose(weights[:3] / weights[0], [1.0, 1e2, 1e4])
+    assert weights[3] == pytest.approx(weights[0] * 1e6)  # floor: 1e-3 of the largest
+    absolute = H.HybridADP(learner.problem, H.ADPOptions(**SMALL, critic_weighting="absolute"), learner.scales)
+    np.testing.assert_array_equal(absolute.sample_weights(targets), np.ones((1, 4)))
+
+
+def test_dissertation_preset_is_appendix_b_as_printed():
+    printed = H.preset("dissertation")
+    assert (printed.critic_target, printed.optimiser, printed.critic_weighting, printed.anchor) == (
+        "bootstrap", "gd", "absolute", "none")
+    defaults = H.ADPOptions()
+    for options in (printed, defaults):  # the settings stated in Section 6.3
+        assert (options.critic_hidden, options.actor_hidden, options.eta, options.epsilon, options.T,
+                options.M, options.init) == ((30, 30), (10, 10), 5e-2, 5e-2, 400, 100, "6.21")
+    assert H.preset("default") == defaults
+    with pytest.raises(InputError, match="preset"):
+        H.preset("best")
+
+
 def test_bad_options_raise_input_error():
     with pytest.raises(InputError, match="init"):
         H.ADPOptions(init="random")
@@ -131,5 +172,9 @@ def test_bad_options_raise_input_error():
         H.ADPOptions(eta=0.0)
     with pytest.raises(InputError, match="critic_target"):
         H.ADPOptions(critic_target="td")
+    with pytest.raises(InputError, match="critic_weighting"):
+        H.ADPOptions(critic_weighting="squared")
+    with pytest.raises(InputError, match="anchor"):
+        H.ADPOptions(anchor="x0")
     with pytest.raises(InputError, match="init"):
         H.hybrid_adp(from_model(SwitchedSensor(N=5)), H.ADPOptions(init="lqr"))

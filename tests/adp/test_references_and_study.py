@@ -18,11 +18,12 @@ def test_bonmin_matches_exhaustive_enumeration_on_a_short_horizon():
     assert problem.cost(exhaustive.modes, exhaustive.u) == pytest.approx(exhaustive.cost, rel=1e-8)
 
 
-def test_study_run_is_pure_and_reports_gaps():
+@pytest.mark.parametrize("variant", ["default", "dissertation"])
+def test_study_run_is_pure_and_reports_gaps(variant):
     pytest.importorskip("sensorplan.solvers.switched_lqr")
     from sensorplan.studies.catalog.hybrid_adp import STUDY
 
-    point = {"horizon": 20, "variant": "dissertation", "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2}
+    point = {"horizon": 20, "variant": variant, "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2}
     a, b = STUDY.run(point, 11), STUDY.run(point, 11)
     assert a.keys() == b.keys()
     np.testing.assert_equal([a[k] for k in a], [b[k] for k in a])  # NaN == NaN here
