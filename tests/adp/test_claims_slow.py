@@ -25,8 +25,8 @@ def _ten_seed_table(options, exact):
         within = np.flatnonzero(gaps <= 0.01)
         first = int(within[0]) if within.size else None
         rows.append((seed, gaps, first, a, first is not None and instants_ok))
-        print(f"seed {seed}: gap at cycle 10 {100 * gaps[-1]:.4f} %, first within 1 % at cycle {first}, "
-              f"switching instants {[int(i) for i in a]}")
+        print(f"seed {seed}: gap per cycle (%) {' '.join(f'{100 * g:.4f}' for g in gaps)}; "
+              f"first within 1 % at cycle {first}; switching instants {[int(i) for i in a]}")
     return rows
 
 
