@@ -30,12 +30,19 @@ def _plain_step(loop):
 
 def reference_simulate_team(loop, workspace, chi0s, t_final, dt=0.05, active=None, assigned=None):
     """The per-robot loop of ``simulate_team`` before the batched fast path (frozen copy):
-    one ``loop.step`` call per robot and step, one obstacle-slot cache shared by the team."""
+    one ``loop.step`` call per robot and step, one obstacle-slot cache shared by the team;
+    the near mode uses the dilated C-target (4.25) of the nearest active goal."""
     robot = loop.robot
     R = len(chi0s)
     chis = [np.asarray(c, float).copy() for c in chi0s]
     M = loop.n_targets
-    goals = [ip.goals_from(workspace, robot, c[:2]) for c in chis]
+
+    def plan(c):
+        found = [geo.target_goal(t, robot, c[:2], workspace) for t in workspace.targets]
+        return (np.concatenate([g.xi for g in found]), np.array([g.beta for g in found]),
+                ip.pack_dilated(found, loop.gains, loop.n_dilated))
+
+    goals = [plan(c) for c in chis]
     unclassified = np.ones(M) if active is None else np.asarray(active, float).copy()
     mask = [np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
             for r in range(R)]
@@ -52,8 +59,9 @@ def reference_simulate_team(loop, workspace, chi0s, t_final, dt=0.05, active=Non
         args = []
         for r in range(R):
             others = np.concatenate([chis[j][:2] for j in range(R) if j != r]) if R > 1 else np.zeros(0)
-            args.append((goals[r][0], goals[r][1], workspace.values, unclassified * mask[r], others,
-                         slots.near(chis[r]), size, modes[r]))
+            act = unclassified * mask[r]
+            args.append((goals[r][0], goals[r][1], workspace.values, act, others,
+                         slots.near(chis[r]), size, modes[r], goals[r][2], np.zeros(R - 1)))
         outs = [None] * R
         for r in range(R):
             if done[r]:
@@ -76,11 +84,13 @@ def reference_simulate_team(loop, workspace, chi0s, t_final, dt=0.05, active=Non
         if k == n or all(done):
             break
         if replan:
-            goals = [ip.goals_from(workspace, robot, c[:2]) for c in chis]
+            goals = [plan(c) for c in chis]
             for r in range(R):
                 if not done[r]:
                     modes[r] = 0.0
-                    args[r] = (goals[r][0], goals[r][1], args[r][2], unclassified * mask[r], *args[r][4:7], 0.0)
+                    act = unclassified * mask[r]
+                    args[r] = (goals[r][0], goals[r][1], args[r][2], act, *args[r][4:7], 0.0, goals[r][2],
+                               np.zeros(R - 1))
                     outs[r] = _plain_step(loop)(chis[r], dt, *args[r])
         for r in range(R):
             if not done[r]:
