@@ -89,7 +89,7 @@ def test_study_sensor_rows_and_claim():
 
     from sensorplan.studies.catalog import hybrid_adp as study
 
-    point = {"horizon": 20, "variant": "dissertation", "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2,
+    point = {"horizon": 20, "variant": "default", "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2,
              "problem": "sensor"}
     assert study.run({**point, "learning_rate": 50.0}, 1) == {"skipped": True}
     row = study.run(point, 1)
