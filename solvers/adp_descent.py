@@ -43,9 +43,10 @@ The gradient steps of (6.13) need a rate below ``2 / lambda_max`` (Remark 3); on
 nonlinear switched sensor the Hessian of (6.17) in the controls has condition number
 ~400, so plain gradient steps take hundreds of cycles, which the secant update avoids.
 
-What the learner uses is what Appendix B uses: simulated states, stage costs, the AD
-derivatives of ``f_nu, L_nu, phi`` and of the networks at those states, and the
-simulated cost from ``x0`` (which the cycle of Appendix B records anyway).
+What the learner uses is what Appendix B uses: simulated states (of its policy, and of
+the model driven by a candidate control sequence), stage costs, the AD derivatives of
+``f_nu, L_nu, phi`` and of the networks at those states, and the simulated cost from
+``x0`` (which the cycle of Appendix B records anyway); never a reference solution.
 The LM and BFGS steps are a few lines of numpy on CasADi Jacobians, written by hand:
 scipy's ``least_squares(method="lm")`` needs at least as many residuals as weights
 (here 60 residuals, 1203 critic weights), and the secant update spans cycles rather
