@@ -37,7 +37,8 @@ this cycle makes that promise operational and fast:
    ``explore_cycles`` descent cycles of its own when the cycle lowered the cost by less
    than ``explore_below``; it replaces the policy if it ends with a lower cost (each
    proposed sequence is explored once). Without it the discrete actor stays at the
-   switching instant it first found (one or two steps off, +2 % to +7 % on the sensor).
+   switching instant it first found (one or two steps off, +2 % to +7 % on the sensor);
+   it remains a local search: 1 of 10 study seeds still ends one step off.
 
 The gradient steps of (6.13) need a rate below ``2 / lambda_max`` (Remark 3); on the
 nonlinear switched sensor the Hessian of (6.17) in the controls has condition number
@@ -154,7 +155,7 @@ class DescentCycle:
     """
 
     def __init__(self, learner, step: float = 0.1, max_backtracks: int = 8, saturation: float = 0.999,
-                 explore_cycles: int = 6, explore_below: float = 1e-3):
+                 explore_cycles: int = 12, explore_below: float = 1e-3):
         p, nets, scales = learner.problem, learner.nets, learner.scales
         self.learner, self.alpha = learner, float(step)
         self.max_backtracks, self.saturation = int(max_backtracks), float(saturation)
