@@ -532,7 +532,8 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     ADPResult
         ``history[l]`` is cycle ``l`` (0 = the initial policy): cost (6.1) re-simulated
         from ``x0``, 1-based modes, critic residual (RMS of the scaled DHP residual at the
-        end of the critic phase) and the discrete actor's training accuracy.
+        end of the critic phase, weighted by :meth:`HybridADP.sample_weights`: relative with
+        the defaults) and the discrete actor's training accuracy.
     """
     learner, w = initialise(problem, options, seed, lq)
     roll = learner.simulate(w)
