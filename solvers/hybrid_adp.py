@@ -42,9 +42,10 @@ from sensorplan.models.errors import InputError, SolverError
 from sensorplan.solvers import adp_functions as fns
 from sensorplan.solvers.adp_problem import SwitchedProblem, from_switched_lq
 
-INITIALISATIONS = ("6.21", "lqr", "zero")
+INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
 CRITIC_TARGETS = ("bootstrap", "backward")
 OPTIMISERS = ("gd", "adam")
+CYCLES = ("appendix-b", "descent")
 CRITIC_WEIGHTINGS = ("absolute", "relative")
 ANCHORS = ("none", "origin", "auto")
 
@@ -72,9 +73,12 @@ class ADPOptions:
     max_cycles : int
     tol : float
         Stop when the relative cost change is below ``tol`` and the modes repeat.
-    init : {"6.21", "lqr", "zero"}
+    init : {"6.21", "lqr", "zero", "constant"}
         Actor initialisation: the dissertation's (6.21), per-mode LQR gains
-        (python-control ``dlqr``, LQ problems only) or zero control.
+        (python-control ``dlqr``, LQ problems only), zero control, or the constant
+        control ``init_control`` in every mode.
+    init_control : tuple of float
+        The control (m,) of ``init="constant"``, inside the bounds ``u_max``.
     share_costate : bool
         Train every critic at every visited state (by (6.10) the costate does not
         depend on the mode); False trains ``NN_lambda^xi`` only where ``xi(k) = xi``.
@@ -97,6 +101,14 @@ class ADPOptions:
         size ``rate`` on the same gradients.
     jit : bool
         JIT-compile the critic and actor updates (C compiler; faster cycles, slower start).
+    cycle : {"appendix-b", "descent"}
+        ``"appendix-b"``: the cycle of Appendix B (``T`` critic and ``M`` actor iterations);
+        ``"descent"``: :class:`sensorplan.solvers.adp_descent.DescentCycle`, the same networks
+        fitted by Levenberg-Marquardt, quasi-Newton steps on the (6.13) gradients, accepted
+        only if the simulated cost (6.17) decreases (Lemma 3); ``T``, ``M``, ``eta``,
+        ``epsilon``, ``critic_target``, ``optimiser`` and ``critic_weighting`` are then unused.
+    descent_step : float
+        ``alpha`` of the descent cycle (first and off-mode steps ``-alpha g / h``).
     critic_weighting : {"absolute", "relative"}
         Weights of the samples in the critic loss: ``"absolute"`` (B.1) or ``"relative"``
         (``1 / |lambda_target(k)|^2``, see :meth:`HybridADP.sample_weights`).
@@ -116,6 +128,7 @@ class ADPOptions:
     max_cycles: int = 10
     tol: float = 1e-5
     init: str = "6.21"
+    init_control: tuple = ()
     share_costate: bool = True
     n_init_samples: int = 200
     classifier_iterations: int = 300
@@ -127,8 +140,14 @@ class ADPOptions:
     optimiser: str = "adam"
     critic_weighting: str = "relative"
     anchor: str = "auto"
+    cycle: str = "appendix-b"
+    descent_step: float = 0.1
 
     def __post_init__(self):
+        if self.cycle not in CYCLES:
+            raise InputError("cycle", f"expected one of {CYCLES}, got {self.cycle!r}")
+        if self.cycle == "descent" and self.n_rollouts != 1:
+            raise InputError("n_rollouts", "the descent cycle learns from the one trajectory from x0")
         if self.init not in INITIALISATIONS:
             raise InputError("init", f"expected one of {INITIALISATIONS}, got {self.init!r}")
         if self.critic_target not in CRITIC_TARGETS:
@@ -150,13 +169,15 @@ class ADPOptions:
 #: Named settings. ``"default"``: the defaults of :class:`ADPOptions`. ``"dissertation"``: Section 6.3 /
 #: Appendix B as printed (bootstrapped DHP target recomputed every iteration, plain gradient steps,
 #: absolute critic loss, plain networks). ``"backward-adam"``: the earlier variant (exact (6.23) target,
-#: Adam, critic rate 1e-2, ``M = 400``, absolute loss, plain networks).
+#: Adam, critic rate 1e-2, ``M = 400``, absolute loss, plain networks). ``"descent"``: the descent cycle
+#: of :mod:`sensorplan.solvers.adp_descent` (the one that converges on the nonlinear switched sensor).
 PRESETS = {
     "default": {},
     "dissertation": {"critic_target": "bootstrap", "optimiser": "gd", "critic_weighting": "absolute",
                      "anchor": "none"},
     "backward-adam": {"critic_target": "backward", "optimiser": "adam", "eta": 1e-2, "epsilon": 5e-2, "M": 400,
                       "critic_weighting": "absolute", "anchor": "none"},
+    "descent": {"cycle": "descent", "max_cycles": 40, "anchor": "none"},
 }
 
 
@@ -424,7 +445,7 @@ def initial_policy(lq, init: str):
     ``"6.21"``: ``K_nu = (R_nu + B_nu' B_nu)^{-1} B_nu' (I + A_nu)`` as printed;
     ``"lqr"``: the infinite-horizon discrete LQR gain of each mode (python-control ``dlqr``).
     """
-    if init == "zero":
+    if init in ("zero", "constant"):
         return None
     if lq is None:
         raise InputError("init", f"initialisation {init!r} needs a switched LQ problem")
@@ -469,6 +490,18 @@ def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> fns.Scales:
     return fns.Scales(x_scale, lambda_scale, u_scale, curvature)
 
 
+def _output_bias(problem: SwitchedProblem, scales: fns.Scales, control) -> np.ndarray:
+    """The actors' output-layer bias (m,) that makes a zero-output-weight actor return ``control``."""
+    u = np.asarray(control, dtype=float)
+    if u.shape != (problem.n_controls,):
+        raise InputError("init_control", f"expected {problem.n_controls} values, got {u.shape}")
+    if problem.u_max is None:
+        return u / scales.u_scale
+    if np.any(np.abs(u) >= problem.u_max):
+        raise InputError("init_control", "must lie strictly inside the control bounds u_max")
+    return np.arctanh(u / problem.u_max)
+
+
 def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None) -> tuple:
     """Learner and initial weights.
 
@@ -490,6 +523,10 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     times = rng.integers(0, problem.N, size=S).astype(float)
     learner = HybridADP(problem, options, _scales(problem, samples, gains), seed)
     nets = learner.nets
+    if options.init == "constant":
+        if options.anchor == "origin" or (options.anchor == "auto" and fns.origin_is_equilibrium(problem)):
+            raise InputError("init", "a constant initial control needs anchor='none' (anchored actors are 0 at x = 0)")
+        bias = _output_bias(problem, learner.scales, options.init_control)
 
     w = Weights(np.column_stack([nets.critic_net.initial_weights(rng) for _ in range(E)]),
                 np.column_stack([nets.actor_net.initial_weights(rng, 0.0 if gains is None else 1.0)
@@ -508,6 +545,8 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     fit = fns.regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
+    if options.init == "constant":
+        w.actor[-problem.n_controls:, :] = bias[:, None]
     learner.fit_mode_actor(w, *learner.greedy_labels(w))
     return learner, w
 
@@ -541,9 +580,14 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     trajectories = [roll] if keep_trajectories else []
     best = (roll, w.copy())
     status = "max_cycles"
+    step = learner.cycle
+    if options.cycle == "descent":
+        from sensorplan.solvers.adp_descent import DescentCycle
+
+        step = DescentCycle(learner, options.descent_step)
     for cycle in range(1, options.max_cycles + 1):
         previous = roll
-        roll, residual, accuracy = learner.cycle(w, roll)
+        roll, residual, accuracy = step(w, roll)
         history.append(CycleRecord(cycle, roll.cost, roll.modes.tolist(), residual, accuracy))
         if keep_trajectories:
             trajectories.append(roll)
