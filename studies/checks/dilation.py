@@ -19,7 +19,7 @@ from shapely import Point
 from sensorplan.models import geometry as geo
 from sensorplan.models.potential import (PotentialParameters, closed_form_gradient, convex_polygon_distance2,
                                          obstacle_distances, pack_convex_polygon, potential_from_distances)
-from sensorplan.studies.checks.potential import (TOLERANCE, collision_free_point, normwise, random_scene,
+from sensorplan.studies.checks.potential import (closed_form_ad_fd_check, collision_free_point, random_scene,
                                                  richardson_difference)
 from sensorplan.studies.verify import CheckResult, register_check
 
@@ -100,10 +100,4 @@ def gradient_triples(rng, n_points=1000, n_scenes=8):
 @register_check("potential-gradient-dilated")
 def check_dilated_potential_gradient(rng: np.random.Generator, n_points: int = 1000) -> CheckResult:
     """Near-mode potential with ``CT'_i`` (4.25): closed form vs AD, AD vs FD, normwise relative."""
-    pairs = []
-    for g_cf, g_ad, g_fd in gradient_triples(rng, n_points):
-        pairs.append((g_cf, g_ad))
-        pairs.append((g_fd, g_ad))
-    result = normwise(pairs, "potential-gradient-dilated", TOLERANCE)
-    return CheckResult(result.name, result.max_abs_err, result.max_rel_err, result.tolerance,
-                       result.passed, result.n_points // 2)
+    return closed_form_ad_fd_check("potential-gradient-dilated", gradient_triples(rng, n_points))

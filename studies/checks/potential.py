@@ -90,13 +90,18 @@ def normwise(pairs, name, tolerance):
     return CheckResult(name, float(max_abs), float(max_rel), tolerance, bool(max_rel <= tolerance), n)
 
 
+def closed_form_ad_fd_check(name, triples) -> CheckResult:
+    """Closed form vs AD and FD vs AD over ``(g_cf, g_ad, g_fd)`` triples; points counted once."""
+    pairs = []
+    for g_cf, g_ad, g_fd in triples:
+        pairs.append((g_cf, g_ad))
+        pairs.append((g_fd, g_ad))
+    result = normwise(pairs, name, TOLERANCE)
+    return CheckResult(result.name, result.max_abs_err, result.max_rel_err, result.tolerance,
+                       result.passed, result.n_points // 2)
+
+
 @register_check("potential-gradient")
 def check_potential_gradient(rng: np.random.Generator, n_points: int = 1000) -> CheckResult:
     """Closed form (4.16)-(4.19) vs AD, and AD vs central differences, normwise relative."""
-    pairs = []
-    for g_cf, g_ad, g_fd in gradient_triples(rng, n_points):
-        pairs.append((g_cf, g_ad))
-        pairs.append((g_fd, g_ad))
-    result = normwise(pairs, "potential-gradient", TOLERANCE)
-    return CheckResult(result.name, result.max_abs_err, result.max_rel_err, result.tolerance,
-                       result.passed, result.n_points // 2)
+    return closed_form_ad_fd_check("potential-gradient", gradient_triples(rng, n_points))
