@@ -169,7 +169,9 @@ def _default_rows(results: pd.DataFrame, variant: str = "default") -> pd.DataFra
     return at_defaults if len(at_defaults) else rows
 
 
-def _within_five_cycles(rows: pd.DataFrame, statement: str) -> ClaimResult:
+def _within_five_cycles(rows: pd.DataFrame, statement: str) -> ClaimResult | list:
+    if rows.empty:
+        return []  # this run has no rows of the claim's problem or variant: nothing to report
     ok = (rows["cycles_to_1pct"] <= 5).fillna(False)
     k, n = int(ok.sum()), len(rows)
     return ClaimResult(statement, n > 0 and k >= 0.8 * n, "fraction of seeds within 1% by cycle 5", k / max(n, 1),
@@ -178,23 +180,25 @@ def _within_five_cycles(rows: pd.DataFrame, statement: str) -> ClaimResult:
                         "final_gap": _numbers(rows["final_gap"]), "cycles_to_1pct": _numbers(rows["cycles_to_1pct"])})
 
 
-def claim_fig_6_3(results: pd.DataFrame) -> ClaimResult:
+def claim_fig_6_3(results: pd.DataFrame) -> ClaimResult | list:
     """Fig. 6.3: the cost converges to the optimum within five cycles (toolkit defaults, settings of 6.3)."""
     return _within_five_cycles(_default_rows(results),
                                "hybrid ADP (defaults: the settings of 6.3, exact (6.23) critic target, Adam, relative "
                                "critic loss, anchored networks) comes within 1% of the exact optimum within 5 cycles")
 
 
-def claim_fig_6_3_as_printed(results: pd.DataFrame) -> ClaimResult:
+def claim_fig_6_3_as_printed(results: pd.DataFrame) -> ClaimResult | list:
     """Fig. 6.3 with Appendix B as printed (``preset("dissertation")``)."""
     return _within_five_cycles(_default_rows(results, "dissertation"),
                                "hybrid ADP as printed (Appendix B, settings of 6.3) comes within 1% of the exact "
                                "optimum within 5 cycles")
 
 
-def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult:
+def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult | list:
     """Ours (issue): within 1% within 10 cycles for >= 8 of 10 seeds, switching instants within 2 steps."""
     rows = _default_rows(results)
+    if rows.empty:
+        return []  # this run has no rows of the claim's problem or variant: nothing to report
     ok = ((rows["cycles_to_1pct"] <= 10).fillna(False)) & (rows["switch_error"] <= 2)
     k, n = int(ok.sum()), len(rows)
     return ClaimResult("default ADP within 1% of the optimum within 10 cycles and switching instants within 2 steps",
@@ -203,11 +207,13 @@ def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult:
                         "cycles_to_1pct": _numbers(rows["cycles_to_1pct"])})
 
 
-def claim_divergence(results: pd.DataFrame) -> ClaimResult:
+def claim_divergence(results: pd.DataFrame) -> ClaimResult | list:
     """Remark 3: above 2/((L1 L2 + L3) L4) convergence is lost; the largest rate should diverge or stall."""
     rows = _lq_rows(results)
     rows = rows[rows["variant"] == "dissertation"]
     top = rows[rows["learning_rate"] == rows["learning_rate"].max()]
+    if top.empty:
+        return []  # this run has no rows of the claim's problem or variant: nothing to report
     bad = (top["diverged"] | (top["final_gap"] > top["gap_c0"])).astype(bool)
     k, n = int(bad.sum()), len(top)
     return ClaimResult("the largest learning rate diverges or ends worse than the initial policy", n > 0 and k >= 0.5 * n,
@@ -215,10 +221,12 @@ def claim_divergence(results: pd.DataFrame) -> ClaimResult:
                        {"learning_rate": float(top["learning_rate"].max()) if n else None})
 
 
-def claim_nonlinear(results: pd.DataFrame) -> ClaimResult:
+def claim_nonlinear(results: pd.DataFrame) -> ClaimResult | list:
     """Ours (issue): on the nonlinear switched sensor the ADP cost is within 2% of the best multiple shooting."""
     rows = results[(results["problem"] == "sensor") & ~results["skipped"].astype(bool)] if "problem" in results \
         else results.iloc[:0]
+    if rows.empty:
+        return []  # this run has no rows of the claim's problem or variant: nothing to report
     ok = (rows["final_gap"] <= 0.02) & rows["monotone"].astype(bool)
     k, n = int(ok.sum()), len(rows)
     return ClaimResult("hybrid ADP (descent cycle) ends within 2% of bonmin's cost on the nonlinear switched sensor, "
