@@ -246,9 +246,9 @@ class HybridADP:
 
     def __init__(self, problem: SwitchedProblem, options: ADPOptions, scales: fns.Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
-        anchored = options.anchor == "origin" or (options.anchor == "auto" and fns.origin_is_equilibrium(problem))
+        self.anchored = options.anchor == "origin" or (options.anchor == "auto" and fns.origin_is_equilibrium(problem))
         self.nets = fns.network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
-                                          options.mode_hidden, anchored)
+                                          options.mode_hidden, self.anchored)
         N, R = problem.N, options.n_rollouts
         S = N * R
         self.dhp_terms = fns.dhp_terms_function(problem, self.nets).map(S, "serial")
@@ -524,7 +524,7 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     learner = HybridADP(problem, options, _scales(problem, samples, gains), seed)
     nets = learner.nets
     if options.init == "constant":
-        if options.anchor == "origin" or (options.anchor == "auto" and fns.origin_is_equilibrium(problem)):
+        if learner.anchored:
             raise InputError("init", "a constant initial control needs anchor='none' (anchored actors are 0 at x = 0)")
         bias = _output_bias(problem, learner.scales, options.init_control)
 

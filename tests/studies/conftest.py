@@ -1,5 +1,6 @@
 """Shared helpers of the study-engine tests."""
 import shutil
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -57,3 +58,17 @@ def toy_path():
 @pytest.fixture(scope="session")
 def cli_exe():
     return cli_path()
+
+
+def count_stored_rows(folder) -> int:
+    """Rows in ``folder/results.sqlite`` (0 while the store does not exist yet or is locked)."""
+    try:
+        with sqlite3.connect(Path(folder) / "results.sqlite", timeout=5) as conn:
+            return conn.execute("SELECT COUNT(*) FROM rows").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+@pytest.fixture(scope="session")
+def stored_rows():
+    return count_stored_rows

@@ -1,7 +1,6 @@
 """A real dask.distributed LocalCluster of 2 worker processes gives the serial table, bit for bit."""
 import os
 import signal
-import sqlite3
 import threading
 import time
 
@@ -41,26 +40,18 @@ def test_an_existing_scheduler_gives_the_serial_table_for_the_demo(client, tmp_p
     assert serial.failed == 0 and same_table(serial.frame, parallel.frame)
 
 
-def _count(folder):
-    try:
-        with sqlite3.connect(folder / "results.sqlite", timeout=5) as conn:
-            return conn.execute("SELECT COUNT(*) FROM rows").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
-
-
-def test_a_worker_killed_mid_sweep_loses_nothing(client, toy, tmp_path, same_table):
+def test_a_worker_killed_mid_sweep_loses_nothing(client, toy, tmp_path, same_table, stored_rows):
     plan = engine.make_plan(toy, set_items=["omega=1,2,3,5,8", "delay_s=0.15"])
     folder = tmp_path / "dask"
     killed = {}
 
     def kill_one_worker():
         deadline = time.time() + 120
-        while _count(folder) < 4 and time.time() < deadline:
+        while stored_rows(folder) < 4 and time.time() < deadline:
             time.sleep(0.02)
         pids = client.run(os.getpid)
         address, pid = sorted(pids.items())[0]
-        killed.update(pid=pid, rows_before=_count(folder))
+        killed.update(pid=pid, rows_before=stored_rows(folder))
         os.kill(pid, signal.SIGKILL)
 
     killer = threading.Thread(target=kill_one_worker)

@@ -13,15 +13,7 @@ AXES = ["omega=1,2,3,5,8", "damping=0.1,0.3,0.5,0.7", "delay_s=0.04"]
 KILLS = 3
 
 
-def _count(folder):
-    try:
-        with sqlite3.connect(folder / "results.sqlite", timeout=5) as conn:
-            return conn.execute("SELECT COUNT(*) FROM rows").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
-
-
-def test_sigkill_at_random_moments_then_resume(toy, toy_path, tmp_path, cli_exe, same_table):
+def test_sigkill_at_random_moments_then_resume(toy, toy_path, tmp_path, cli_exe, same_table, stored_rows):
     plan = engine.make_plan(toy, set_items=AXES)
     total = len(plan.tasks)  # 20 points x 2 replicates
     folder = tmp_path / "killed"
@@ -31,17 +23,17 @@ def test_sigkill_at_random_moments_then_resume(toy, toy_path, tmp_path, cli_exe,
     rng = random.Random(20261212)
     counts = []
     for _ in range(KILLS):
-        start = _count(folder)
+        start = stored_rows(folder)
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         target = start + rng.randint(1, 6)  # kill after a random number of new rows...
         deadline = time.time() + 60
-        while _count(folder) < target and process.poll() is None and time.time() < deadline:
+        while stored_rows(folder) < target and process.poll() is None and time.time() < deadline:
             time.sleep(0.005)
         time.sleep(rng.uniform(0.0, 0.05))  # ...and a random fraction of a row later
         process.send_signal(signal.SIGKILL)
         process.wait(timeout=30)
         assert process.returncode == -signal.SIGKILL, "the sweep ended before it was killed"
-        counts.append(_count(folder))
+        counts.append(stored_rows(folder))
     assert counts == sorted(counts) and counts[-1] < total, counts  # progress kept, sweep unfinished
     resumed = subprocess.run(command, capture_output=True, text=True, timeout=240)
     assert resumed.returncode == 0, resumed.stderr
