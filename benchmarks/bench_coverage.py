@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from sensorplan.solvers.coverage import brute_force_rectangle, max_weight_rectangle
+from sensorplan.solvers.camera.coverage import brute_force_rectangle, max_weight_rectangle
 
 
 def _case(n, rng):

@@ -12,9 +12,9 @@ import time
 import numpy as np
 
 from sensorplan.models.switched import chapter6_example
-from sensorplan.solvers import adp_functions as fns
-from sensorplan.solvers.adp_problem import from_switched_lq
-from sensorplan.solvers.hybrid_adp import ADPOptions, HybridADP, Weights
+from sensorplan.solvers.switched.adp.functions import Scales, critic_gradient_function
+from sensorplan.solvers.switched.adp.problem import from_switched_lq
+from sensorplan.solvers.switched.adp.hybrid import ADPOptions, HybridADP, Weights
 
 
 def _median_time(fn, repeats):
@@ -34,7 +34,7 @@ def main():
     lq = chapter6_example()
     problem = from_switched_lq(lq)
     rng = np.random.default_rng(0)
-    scales = fns.Scales(np.array([0.7, 0.8]), np.array([2000.0, 3000.0]), np.array([5.0]), 800.0)
+    scales = Scales(np.array([0.7, 0.8]), np.array([2000.0, 3000.0]), np.array([5.0]), 800.0)
     learner = HybridADP(problem, ADPOptions(), scales)
     nets = learner.nets
     w = Weights(np.column_stack([nets.critic_net.initial_weights(rng) for _ in range(2)]),
@@ -43,7 +43,7 @@ def main():
     roll = learner.simulate(w)
     X, _, _, _, _, mask = learner.critic_inputs(w, [roll])
     targets = np.asarray(nets.critic.map(problem.N)(X, learner.k, w.critic[:, 0]))
-    single = fns.critic_gradient_function(problem, nets, scales, 1)
+    single = critic_gradient_function(problem, nets, scales, 1)
 
     def vectorised():
         learner.critic_gradient(w.critic, X, learner.k, targets, mask)
@@ -57,7 +57,7 @@ def main():
           f"{t_loop * 1e3:.2f} ms, loop/vectorised = {t_loop / t_vec:.1f}")
     if args.jit:
         start = time.perf_counter()
-        jitted = fns.critic_gradient_function(problem, nets, scales, problem.N, jit=True)
+        jitted = critic_gradient_function(problem, nets, scales, problem.N, jit=True)
         build = time.perf_counter() - start
         t_jit = _median_time(lambda: jitted(w.critic, X, learner.k, targets, mask), args.repeats)
         print(f"JIT: compile {build:.1f} s, update {t_jit * 1e3:.2f} ms, SX-VM/JIT = {t_vec / t_jit:.1f}")

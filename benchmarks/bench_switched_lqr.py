@@ -5,7 +5,7 @@ random 2-D instances (:func:`sensorplan.models.switched.random_switched_lq`),
 prints the exact solver's wall time, the maximum and final set sizes
 ``max_k |H_k|``, ``|H_0|``, whether the bounds are equal, and the time ratio
 against a baseline in the same process: the SDRE forward-backward sweeps
-(one Riccati matrix per step, :func:`sensorplan.solvers.sdre.solve_sdre`).
+(one Riccati matrix per step, :func:`sensorplan.solvers.switched.sdre.solve_sdre`).
 The growth exponents are least-squares slopes of log(time) and log(max set
 size) against log(N). A 3-D row (2 modes, N = 4..8) shows the near ``M^N``
 growth of the exact sets in higher dimension; the "hard" 2-D instance (seed 1,
@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from sensorplan.models.switched import chapter6_example, random_switched_lq
-from sensorplan.solvers.sdre import solve_sdre
-from sensorplan.solvers.switched_lqr import solve_exact
+from sensorplan.solvers.switched.sdre import solve_sdre
+from sensorplan.solvers.switched.exact import solve_exact
 
 RANDOM_SEEDS = (3, 8)  # seeded 2-D instances (3 modes each); seed 1 (hard, fast-growing sets) only to N = 50
 

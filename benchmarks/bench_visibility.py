@@ -16,9 +16,9 @@ import time
 import numpy as np
 
 from sensorplan.models.tracking import TrackingParameters
-from sensorplan.solvers.tracking_sim import simulate
-from sensorplan.solvers.visibility import optimized_visibility_controller, potential_controller
-from sensorplan.solvers.visibility_mpc import InformationMPC
+from sensorplan.solvers.visibility.simulation import simulate
+from sensorplan.solvers.visibility.controllers import optimized_visibility_controller, potential_controller
+from sensorplan.solvers.visibility.mpc import InformationMPC
 
 
 def _ratio(controller, steps, seed, repeat):

@@ -7,8 +7,8 @@ fraction of first-field targets observed. The study is
 
 Run: ``python examples/camera_intruder.py``
 """
-from sensorplan.solvers.camera_mission import MissionSettings, run_mission
-from sensorplan.solvers.dpgp import GibbsSettings
+from sensorplan.solvers.camera.mission import MissionSettings, run_mission
+from sensorplan.solvers.camera.dpgp import GibbsSettings
 from sensorplan.studies.blas import single_threaded_blas
 
 single_threaded_blas()  # many tiny BLAS calls: a thread pool only slows them down

@@ -7,8 +7,8 @@ the detection percentage beta (5.3).
 
 Run: ``python examples/optimized_visibility.py``
 """
-from sensorplan.solvers.tracking_sim import simulate
-from sensorplan.solvers.visibility import optimized_visibility_controller, potential_controller
+from sensorplan.solvers.visibility.simulation import simulate
+from sensorplan.solvers.visibility.controllers import optimized_visibility_controller, potential_controller
 
 for name, controller in (("optimized visibility (A.1)", optimized_visibility_controller),
                          ("potential tracker (5.5)", potential_controller)):

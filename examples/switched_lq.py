@@ -7,9 +7,9 @@ report their cost (6.17) and relative gap to it.
 Run: ``python examples/switched_lq.py``
 """
 from sensorplan.models.switched import chapter6_example
-from sensorplan.solvers.hybrid_adp import ADPOptions, solve_switched_lq_adp
-from sensorplan.solvers.sdre import solve_sdre
-from sensorplan.solvers.switched_lqr import solve_exact
+from sensorplan.solvers.switched.adp.hybrid import ADPOptions, solve_switched_lq_adp
+from sensorplan.solvers.switched.sdre import solve_sdre
+from sensorplan.solvers.switched.exact import solve_exact
 
 problem = chapter6_example(N=20)
 exact = solve_exact(problem)

@@ -9,10 +9,9 @@ Run: ``python examples/treasure_hunt.py``
 """
 import numpy as np
 
-from sensorplan.solvers import treasure_hunt as th
-
-scenario = th.draw_scenario(np.random.default_rng(1), n_targets=15, n_obstacles=10)
+from sensorplan.solvers.potential.treasure_hunt import draw_scenario, run_method
+scenario = draw_scenario(np.random.default_rng(1), n_targets=15, n_obstacles=10)
 print(f"{len(scenario.workspace.targets)} targets, {len(scenario.workspace.obstacles)} obstacles")
 for method in ("IP", "PF"):
-    metrics = th.run_method(scenario, method, horizon=20.0, rng=np.random.default_rng(2))
+    metrics = run_method(scenario, method, horizon=20.0, rng=np.random.default_rng(2))
     print(method, {k: round(float(v), 3) for k, v in metrics.items() if np.isscalar(v)})

@@ -8,4 +8,10 @@ reference OCPs built with it.
 - :mod:`sensorplan.ocp.solution`: :class:`~sensorplan.ocp.solution.Solution`.
 - :mod:`sensorplan.ocp.unicycle`: minimum-time second-order unicycle (2.4)
   with obstacles (``sensorplan solve unicycle``).
+
+>>> from sensorplan.ocp import OCP, FreeTime, Solution
 """
+from sensorplan.ocp.problem import NLP, OCP, Bounded, FreeTime
+from sensorplan.ocp.solution import Solution
+
+__all__ = ["OCP", "FreeTime", "Bounded", "NLP", "Solution"]

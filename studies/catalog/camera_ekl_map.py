@@ -15,8 +15,8 @@ import pandas as pd
 
 from sensorplan.models.expected_kl import expected_kl, precompute
 from sensorplan.models.velocity_fields import WORKSPACE, ZOOM_LEVELS
-from sensorplan.solvers.camera_mission import INTEREST_POINTS, prior_tracks
-from sensorplan.solvers.dpgp import GibbsSettings, fit_dpgp
+from sensorplan.solvers.camera.mission import INTEREST_POINTS, prior_tracks
+from sensorplan.solvers.camera.dpgp import GibbsSettings, fit_dpgp
 from sensorplan.studies.blas import single_threaded_blas
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots

@@ -15,9 +15,9 @@ import json
 import numpy as np
 import pandas as pd
 
-from sensorplan.solvers.camera_mission import PRIORS, MissionSettings, run_mission
-from sensorplan.solvers.camera_strategies import STRATEGIES
-from sensorplan.solvers.dpgp import GibbsSettings
+from sensorplan.solvers.camera.mission import PRIORS, MissionSettings, run_mission
+from sensorplan.solvers.camera.strategies import STRATEGIES
+from sensorplan.solvers.camera.dpgp import GibbsSettings
 from sensorplan.studies.blas import single_threaded_blas
 from sensorplan.studies.claims import bootstrap_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study

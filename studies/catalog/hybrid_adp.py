@@ -3,7 +3,7 @@
 Swept: learning rate (``eta = epsilon``), critic width, the learner variant and
 the horizon; replicates are seeds. The ``problem`` axis adds the nonlinear
 switched sensor (:mod:`sensorplan.models.switched_nonlinear`, N = 20), solved
-by the descent cycle (:mod:`sensorplan.solvers.adp_descent`, preset
+by the descent cycle (:mod:`sensorplan.solvers.switched.adp.descent`, preset
 ``"descent"``) and judged against bonmin (the best multiple-shooting solution
 over modes); it runs only at the first value of the other axes. ``variant = "default"`` is the toolkit default
 (the settings of 6.3 with the exact solution of (6.23) as critic target, Adam
@@ -13,7 +13,7 @@ gradient steps, one trajectory per cycle); ``"backward-adam"`` is the earlier
 variant (exact (6.23) target, Adam, critic rate 1e-2 and the swept rate for the
 actor, M = 400, absolute loss, plain networks). Each run measures the cost (6.17)
 of the policy per cycle against the exact switched-LQR optimum
-(:func:`sensorplan.solvers.switched_lqr.solve_exact`), the cycles needed to come
+(:func:`sensorplan.solvers.switched.exact.solve_exact`), the cycles needed to come
 within 1 %, the final gap, divergence, and the switching instants.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.switched import chapter6_example
-from sensorplan.solvers.hybrid_adp import PRESETS, ADPOptions, solve_switched_lq_adp
+from sensorplan.solvers.switched.adp.hybrid import PRESETS, ADPOptions, solve_switched_lq_adp
 from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 
@@ -37,7 +37,7 @@ SENSOR_CYCLES = 40
 @lru_cache(maxsize=8)
 def reference(horizon: int):
     """Exact optimum (cost, 1-based modes) of the chapter-6 example with horizon N."""
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.exact import solve_exact
 
     sol = solve_exact(chapter6_example(N=horizon))
     return float(sol.cost), tuple(int(m) for m in sol.modes)
@@ -101,7 +101,7 @@ def run(point, seed) -> dict:
 @lru_cache(maxsize=4)
 def sensor_reference(horizon: int):
     """Bonmin's solution (cost, 1-based modes) of the sensor of :func:`_sensor_model`."""
-    from sensorplan.solvers.switched_reference import minlp
+    from sensorplan.solvers.switched.sensor_reference import minlp
 
     sol = minlp(_sensor_model(horizon))
     return float(sol.cost), tuple(int(m) for m in sol.modes)
@@ -122,8 +122,8 @@ def _is_sensor_point(point) -> bool:
 def run_sensor(point, seed) -> dict:
     """Hybrid ADP (preset ``"descent"``, actors started at ``u = (0.5, 0)``) on the nonlinear switched
     sensor: N = 20 for the full grid (horizon 100), N = 8 with small networks for the quick grid."""
-    from sensorplan.solvers.adp_problem import from_model
-    from sensorplan.solvers.hybrid_adp import hybrid_adp, preset
+    from sensorplan.solvers.switched.adp.problem import from_model
+    from sensorplan.solvers.switched.adp.hybrid import hybrid_adp, preset
 
     if not _is_sensor_point(point):
         return {"skipped": True}
@@ -255,9 +255,9 @@ def plot_trajectories(results: pd.DataFrame, figures_dir) -> list:
     """Fig. 6.4 from one re-run (seed 0) at the default settings of the results' horizon."""
     from pathlib import Path
 
-    from sensorplan.solvers.hybrid_adp import hybrid_adp
-    from sensorplan.solvers.adp_problem import from_switched_lq
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.adp.hybrid import hybrid_adp
+    from sensorplan.solvers.switched.adp.problem import from_switched_lq
+    from sensorplan.solvers.switched.exact import solve_exact
     from sensorplan.studies.adp_figures import plot_state_trajectories
 
     rows = _default_rows(results)

@@ -27,8 +27,8 @@ from shapely import Point
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
+from sensorplan.solvers.potential.controller import closed_loop_for, simulate_team
+from sensorplan.solvers.potential.scenarios import narrow_passage
 from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
@@ -43,14 +43,14 @@ RULES = ("printed", "yield")
 
 def simulate_point(point, seed):
     rng = np.random.default_rng(seed)
-    ws, starts = sc.narrow_passage(float(point["gap"]))
+    ws, starts = narrow_passage(float(point["gap"]))
     starts = starts + np.c_[rng.uniform(-0.5, 0.5, (2, 2)), np.zeros((2, 2))]
-    loop = ip.closed_loop_for(ws, n_robots=2)
+    loop = closed_loop_for(ws, n_robots=2)
     rule = str(point.get("rule", "yield"))
     if rule not in RULES:
         raise InputError("rule", f"unknown rule {rule!r}; use one of {RULES}")
     clearance = YIELD_CLEARANCE if rule == "yield" else 0.0
-    return ws, ip.simulate_team(loop, ws, starts, t_final=T_FINAL, assigned=[[0], [1]],
+    return ws, simulate_team(loop, ws, starts, t_final=T_FINAL, assigned=[[0], [1]],
                                 yield_clearance=clearance)
 
 

@@ -13,9 +13,9 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.potential import PotentialParameters
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_reference as ref
-from sensorplan.solvers import ip_scenarios as sc
+from sensorplan.solvers.potential.controller import closed_loop
+from sensorplan.solvers.potential.reference import compare_with_ocp
+from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies.claims import t_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
@@ -23,11 +23,11 @@ from sensorplan.studies import plots
 
 def run(point, seed):
     rng = np.random.default_rng(seed)
-    ws = sc.single_target(rng)
+    ws = single_target(rng)
     d = float(point["start_distance"])
-    chi0 = sc.start_around(rng, ws.targets[0].centroid.coords[0], d, d)
-    loop = ip.closed_loop(1, params=PotentialParameters(walls=False), n_slots=0)
-    c = ref.compare_with_ocp(loop, ws, chi0)
+    chi0 = start_around(rng, ws.targets[0].centroid.coords[0], d, d)
+    loop = closed_loop(1, params=PotentialParameters(walls=False), n_slots=0)
+    c = compare_with_ocp(loop, ws, chi0)
     return {"ip_time": c.ip_time, "ocp_time": c.ocp_time, "time_ratio": c.time_ratio,
             "ip_length": c.ip_length, "ocp_length": c.ocp_length, "length_ratio": c.length_ratio}
 

@@ -20,16 +20,18 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from sensorplan.solvers import escape_chain as ec
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
-from sensorplan.solvers import roadmap as rm
+from sensorplan.solvers.potential.escape_chain import (
+
+    ChainEstimate, LocalMinima, draws_until_target, estimate_chain, milestone_pdf)
+from sensorplan.solvers.potential.controller import closed_loop_for, simulate
+from sensorplan.solvers.potential.scenarios import concave_obstacle, two_traps
+from sensorplan.solvers.potential.roadmap import escape_until_measured, is_trapped
 from sensorplan.studies.claims import LEVEL, newcombe_interval, t_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
 
 HALF_WIDTH = 12.0
-SCENES = {"concave": sc.concave_obstacle, "two-traps": sc.two_traps}
+SCENES = {"concave": concave_obstacle, "two-traps": two_traps}
 CHAIN_SEED = 20140
 RESAMPLES = 4000
 
@@ -38,26 +40,26 @@ RESAMPLES = 4000
 def trapped_state(scene: str = "concave"):
     """The workspace, closed loop and the trapped IP run of ``scene`` (deterministic)."""
     ws, start = SCENES[scene]()
-    loop = ip.closed_loop_for(ws)
-    tr = ip.simulate(loop, ws, start, t_final=20.0)
+    loop = closed_loop_for(ws)
+    tr = simulate(loop, ws, start, t_final=20.0)
     return ws, loop, tr
 
 
 @lru_cache(maxsize=4)
-def chain_estimate(scene: str, chain_samples: int) -> ec.ChainEstimate:
+def chain_estimate(scene: str, chain_samples: int) -> ChainEstimate:
     """Rows of (4.40) around every local minimum of ``scene`` (seeded, the same for all replicates)."""
     ws, loop, tr = trapped_state(scene)
     rng = np.random.default_rng(np.random.SeedSequence([CHAIN_SEED, chain_samples, len(scene)]))
-    return ec.estimate_chain(loop, ws, tr.chi[-1], rng, chain_samples, HALF_WIDTH)
+    return estimate_chain(loop, ws, tr.chi[-1], rng, chain_samples, HALF_WIDTH)
 
 
 def run(point, seed):
     scene = str(point["scene"])
     ws, loop, tr = trapped_state(scene)
     roadmap_rng, chain_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    row = {"trapped": rm.is_trapped(tr) and not tr.measured}
+    row = {"trapped": is_trapped(tr) and not tr.measured}
     if scene == "concave":  # Fig. 5.3: the roadmap escape itself
-        target, iterations, results = rm.escape_until_measured(loop, ws, tr.chi[-1], roadmap_rng,
+        target, iterations, results = escape_until_measured(loop, ws, tr.chi[-1], roadmap_rng,
                                                                n_milestones=int(point["n_milestones"]),
                                                                half_width=HALF_WIDTH)
         last = results[-1]
@@ -68,8 +70,8 @@ def run(point, seed):
             "escape_path_length": float(np.sum(np.linalg.norm(np.diff(last.path_states[:, :2], axis=0), axis=1))),
         })
     est = chain_estimate(scene, int(point["chain_samples"]))
-    minima = ec.LocalMinima(list(est.minima))
-    escapes = [ec.draws_until_target(loop, ws, tr.chi[-1], chain_rng, HALF_WIDTH, minima=minima)
+    minima = LocalMinima(list(est.minima))
+    escapes = [draws_until_target(loop, ws, tr.chi[-1], chain_rng, HALF_WIDTH, minima=minima)
                for _ in range(int(point["chains"]))]
     chain = est.chain()
     row.update({
@@ -94,7 +96,7 @@ def _higher_value(results: pd.DataFrame) -> ClaimResult:
                  "mean_roadmap_iterations": float(results["roadmap_iterations"].mean())})
 
 
-def bound_interval(est: ec.ChainEstimate) -> dict:
+def bound_interval(est: ChainEstimate) -> dict:
     """``gamma`` and ``1/(1 - gamma)`` with 95% intervals: Wilson intervals of the row sums of
     ``B`` at the Bonferroni level ``1 - 0.05/n`` (a simultaneous 95% box), mapped through the
     monotone ``max`` and ``1/(1 - .)``."""
@@ -112,7 +114,7 @@ def bound_interval(est: ec.ChainEstimate) -> dict:
             "B": np.round(est.B, 4).tolist()}
 
 
-def chain_differences(draws, est: ec.ChainEstimate, seed: int = 0) -> dict:
+def chain_differences(draws, est: ChainEstimate, seed: int = 0) -> dict:
     """Bootstrap (``RESAMPLES``) of ``bound - mean(draws)`` and ``mean(draws) - c_0``: the draws
     resampled with replacement, every row of ``[A B]`` from its multinomial; the two are
     independent samples. Percentile 95% intervals."""
@@ -133,7 +135,7 @@ def chain_differences(draws, est: ec.ChainEstimate, seed: int = 0) -> dict:
 
 def _scenes(results: pd.DataFrame):
     for scene, rows in results.groupby("scene", sort=False):
-        yield scene, rows, ec.ChainEstimate.from_json(rows["chain"].iloc[0])
+        yield scene, rows, ChainEstimate.from_json(rows["chain"].iloc[0])
 
 
 def _bound(results: pd.DataFrame) -> list[ClaimResult]:
@@ -179,9 +181,9 @@ def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
 
     ws, loop, tr = trapped_state("concave")
     rng = np.random.default_rng(0)
-    _, _, res = rm.escape_until_measured(loop, ws, tr.chi[-1], rng, n_milestones=int(results["n_milestones"].iloc[0]))
+    _, _, res = escape_until_measured(loop, ws, tr.chi[-1], rng, n_milestones=int(results["n_milestones"].iloc[0]))
     last = res[-1]
-    grid = ec.milestone_pdf(loop, ws, tr.chi[-1], HALF_WIDTH)
+    grid = milestone_pdf(loop, ws, tr.chi[-1], HALF_WIDTH)
     fig, ax = plt.subplots(figsize=(6, 6))
     sc_ = ax.tricontourf(grid.centres[:, 0], grid.centres[:, 1], np.log1p(grid.potential), levels=20, cmap="viridis")
     fig.colorbar(sc_, ax=ax, label="log(1 + U)")

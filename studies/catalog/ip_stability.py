@@ -16,8 +16,9 @@ import pandas as pd
 
 from sensorplan.models.geometry import Robot, in_c_target
 from sensorplan.models.potential import PotentialParameters
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
+from sensorplan.solvers.potential.controller import (
+    Bounds, ClosedLoop, Gains, closed_loop, goals_from, simulate)
+from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
@@ -26,18 +27,18 @@ T_FINAL = 40.0
 FREE = PotentialParameters(walls=False)
 
 
-def _loop(bounds: str) -> ip.ClosedLoop:
-    return ip.closed_loop(1, params=FREE, bounds=ip.Bounds() if bounds == "5.1" else ip.Bounds.none(), n_slots=0)
+def _loop(bounds: str) -> ClosedLoop:
+    return closed_loop(1, params=FREE, bounds=Bounds() if bounds == "5.1" else Bounds.none(), n_slots=0)
 
 
 def simulate_point(point, seed):
     rng = np.random.default_rng(seed)
-    ws = sc.single_target(rng)
+    ws = single_target(rng)
     d = float(point["start_distance"])
-    chi0 = sc.start_around(rng, ws.targets[0].centroid.coords[0], d, d)
-    xi, beta = ip.goals_from(ws, Robot(), chi0[:2])
+    chi0 = start_around(rng, ws.targets[0].centroid.coords[0], d, d)
+    xi, beta = goals_from(ws, Robot(), chi0[:2])
     loop = _loop(str(point["bounds"]))
-    return ws, xi, beta, ip.simulate(loop, ws, chi0, t_final=T_FINAL, measure=False), loop
+    return ws, xi, beta, simulate(loop, ws, chi0, t_final=T_FINAL, measure=False), loop
 
 
 def run(point, seed):
@@ -94,7 +95,7 @@ def _monotone(results: pd.DataFrame) -> ClaimResult:
         claim="||xi - x|| keeps decreasing after t_eps (the sensor stays in the cylinder, Fig. 5.2)",
         reproduced=bool(n > 0 and k == n), statistic="fraction of runs", value=k / max(n, 1), ci95=wilson_interval(k, n)[1],
         details={"max_rho_after_t_eps_m": float(g["rho_max_after_t_eps"].max()) if n else float("nan"),
-                 "epsilon_exit_m": ip.Gains().epsilon_exit})
+                 "epsilon_exit_m": Gains().epsilon_exit})
 
 
 def plot_histories(results: pd.DataFrame, figures_dir) -> list:

@@ -20,7 +20,7 @@ import pandas as pd
 from sensorplan.models.expected_kl import precompute
 from sensorplan.models.gp import fit_gp
 from sensorplan.models.velocity_fields import ZOOM_LEVELS, simulate_trajectory
-from sensorplan.solvers.particle_filter import ParticleSet, mc_expected_kl, sample_transient, transition
+from sensorplan.solvers.camera.particle_filter import ParticleSet, mc_expected_kl, sample_transient, transition
 from sensorplan.studies.blas import single_threaded_blas
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots

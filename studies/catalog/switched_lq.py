@@ -4,7 +4,7 @@ convex relaxation are from the exact switched-LQR optimum.
 Over the horizon ``N`` and random 2-D switched LQ instances (2-3 modes,
 :func:`sensorplan.models.switched.random_switched_lq`, one instance per
 replicate seed) each point solves the problem exactly
-(:func:`sensorplan.solvers.switched_lqr.solve_exact`, certified bounds), by SDRE
+(:func:`sensorplan.solvers.switched.exact.solve_exact`, certified bounds), by SDRE
 forward-backward sweeps, by the convex MIQP in bonmin (time limit
 ``minlp_time_limit_s``; only up to ``MINLP_MAX_N``) and by its convex
 relaxation, and records relative gaps ``(cost - exact) / exact`` and solve
@@ -30,9 +30,9 @@ MINLP_MAX_N = 10
 def run(point, seed):
     """One random instance at horizon ``point["horizon"]``: costs, gaps and times of every method."""
     from sensorplan.models.errors import SolverError
-    from sensorplan.ocp.switched_lq import solve_minlp, solve_relaxed
-    from sensorplan.solvers.sdre import solve_sdre
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.shooting import solve_minlp, solve_relaxed
+    from sensorplan.solvers.switched.sdre import solve_sdre
+    from sensorplan.solvers.switched.exact import solve_exact
 
     N = int(point["horizon"])
     problem = random_switched_lq(np.random.SeedSequence(seed), n_states=int(point["n_states"]), N=N)
@@ -103,8 +103,8 @@ def _relaxation_claim(results: pd.DataFrame) -> ClaimResult:
 
 
 def _plots(results: pd.DataFrame, figures_dir) -> list:
-    from sensorplan.solvers.sdre import solve_sdre
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.sdre import solve_sdre
+    from sensorplan.solvers.switched.exact import solve_exact
     from sensorplan.studies.figures_switched import plot_gaps, plot_switched_states
 
     figures_dir = Path(figures_dir)

@@ -3,7 +3,7 @@
 Each replicate draws a random 60 m x 60 m workspace of the cell's densities (targets 15/27/40,
 obstacles 10/17/24, the five cells of Table 5.1), target classes, an IR prior per target, the
 information values (4.8, nats) and the GPR level each target would return, all from
-:mod:`sensorplan.models.sensors` (:mod:`sensorplan.solvers.treasure_hunt`); three robots
+:mod:`sensorplan.models.sensors` (:mod:`sensorplan.solvers.potential.treasure_hunt`); three robots
 start at random free poses (IP and PF move them as a team with repulsion (4.15)) and each
 method (IP, RRT, PF, IRD, CD = information cell decomposition; ``methods`` selects; IP, RRT and
 PF always run) drives them for ``horizon`` s on the same scenario (paired comparison). Measured per
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from sensorplan.solvers import treasure_hunt as th
+from sensorplan.solvers.potential.treasure_hunt import METHODS, draw_scenario, run_method
 from sensorplan.studies.claims import t_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
@@ -31,23 +31,23 @@ CELLS = {  # Table 5.1: (obstacle density, target density) -> (M targets, N obst
 
 
 def methods_of(point) -> list[str]:
-    names = [m.strip() for m in str(point.get("methods", ",".join(th.METHODS))).split(",")]
+    names = [m.strip() for m in str(point.get("methods", ",".join(METHODS))).split(",")]
     for required in ("IP", "RRT", "PF"):
         if required not in names:
             names.append(required)
-    return [m for m in th.METHODS if m in names]
+    return [m for m in METHODS if m in names]
 
 
 def run(point, seed):
     m, n = CELLS[str(point["density"])]
     horizon = float(point["horizon"])
-    seeds = np.random.SeedSequence(seed).spawn(1 + len(th.METHODS))
-    scenario = th.draw_scenario(np.random.default_rng(seeds[0]), m, n)
+    seeds = np.random.SeedSequence(seed).spawn(1 + len(METHODS))
+    scenario = draw_scenario(np.random.default_rng(seeds[0]), m, n)
     out = {"n_targets": m, "n_obstacles": n}
-    for method, s in zip(th.METHODS, seeds[1:]):
+    for method, s in zip(METHODS, seeds[1:]):
         if method not in methods_of(point):
             continue
-        for key, value in th.run_method(scenario, method, horizon, np.random.default_rng(s)).items():
+        for key, value in run_method(scenario, method, horizon, np.random.default_rng(s)).items():
             out[f"{method}_{key}"] = value
     return out
 
@@ -57,7 +57,7 @@ def _versus(metric: str, results: pd.DataFrame) -> list[ClaimResult]:
     95% t intervals; reproduced when both intervals vs RRT and PF lie above 0. IRD and CD
     (when they ran) are reported in the details with the same statistics."""
     out = []
-    others = [m for m in th.METHODS[1:] if f"{m}_{metric}" in results]
+    others = [m for m in METHODS[1:] if f"{m}_{metric}" in results]
     for (density, horizon), g in results.groupby(["density", "horizon"]):
         ip_mean, ip_ci = t_interval(g[f"IP_{metric}"])
         diffs = {other: t_interval(g[f"IP_{metric}"].to_numpy(float) - g[f"{other}_{metric}"].to_numpy(float))
@@ -82,7 +82,7 @@ def plot_table(results: pd.DataFrame, figures_dir) -> list:
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     groups = results.groupby(["density", "horizon"])
     labels = [f"{d}\n{h:g} s" for d, h in groups.groups]
-    present = [m for m in th.METHODS if f"{m}_eta" in results]
+    present = [m for m in METHODS if f"{m}_eta" in results]
     width = 0.8 / len(present)
     for ax, metric in zip(axes, ("eta", "N_c", "D")):
         for k, method in enumerate(present):
@@ -105,12 +105,12 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
 
     horizon = float(results["horizon"].max())
     m, n = CELLS[str(results["density"].iloc[0])]
-    scenario = th.draw_scenario(np.random.default_rng(0), m, n)
-    methods = [k for k in th.METHODS if f"{k}_eta" in results] or ["IP", "PF"]
+    scenario = draw_scenario(np.random.default_rng(0), m, n)
+    methods = [k for k in METHODS if f"{k}_eta" in results] or ["IP", "PF"]
     fig, axes = plt.subplots(1, len(methods), figsize=(5.2 * len(methods), 5.5), squeeze=False)
     for ax, method in zip(axes[0], methods):
         paths = []
-        metrics = th.run_method(scenario, method, horizon, np.random.default_rng(1), paths=paths)
+        metrics = run_method(scenario, method, horizon, np.random.default_rng(1), paths=paths)
         for o in scenario.workspace.obstacles:
             ax.fill(*o.exterior.xy, color="k")
         for t, v in zip(scenario.workspace.targets, scenario.workspace.values):
@@ -128,7 +128,7 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
 STUDY = Study(
     name="treasure-hunt",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
-    grid={"density": list(CELLS), "horizon": [20.0, 100.0], "methods": [",".join(th.METHODS)]},
+    grid={"density": list(CELLS), "horizon": [20.0, 100.0], "methods": [",".join(METHODS)]},
     quick_grid={"density": ["obs-medium/tgt-medium"], "horizon": [20.0], "methods": ["IP,RRT,PF"]},
     run=run,
     replicates=20,

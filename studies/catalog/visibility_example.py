@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.tracking import TrackingParameters
-from sensorplan.solvers.tracking_sim import Run, simulate
-from sensorplan.solvers.visibility import optimized_visibility_controller, potential_controller
+from sensorplan.solvers.visibility.simulation import Run, simulate
+from sensorplan.solvers.visibility.controllers import optimized_visibility_controller, potential_controller
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots
 

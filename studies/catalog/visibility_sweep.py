@@ -19,9 +19,9 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.tracking import TrackingParameters
-from sensorplan.solvers.tracking_sim import simulate
-from sensorplan.solvers.visibility import optimized_visibility_controller, potential_controller
-from sensorplan.solvers.visibility_mpc import InformationMPC
+from sensorplan.solvers.visibility.simulation import simulate
+from sensorplan.solvers.visibility.controllers import optimized_visibility_controller, potential_controller
+from sensorplan.solvers.visibility.mpc import InformationMPC
 from sensorplan.studies.claims import t_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 from sensorplan.studies import plots

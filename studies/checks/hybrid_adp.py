@@ -3,7 +3,7 @@
 For ``L = x'Qx + u'Ru``, ``f = Ax + Bu`` and an actor ``u = c(x)`` the DHP terms of (6.7) are
 ``b = 2Qx + c_x' 2R c(x)`` and ``A_cl = A + B c_x`` (closed form, with ``c_x`` from central
 differences of the network), compared with CasADi AD of ``L(x, c(x))`` and ``f(x, c(x))``
-(:func:`sensorplan.solvers.adp_functions.dhp_terms_function`) and with central differences of
+(:func:`sensorplan.solvers.switched.adp.functions.dhp_terms_function`) and with central differences of
 the composite functions.
 """
 from __future__ import annotations
@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from sensorplan.models.switched import chapter6_example
-from sensorplan.solvers.adp_functions import Scales, dhp_terms_function, network_functions
-from sensorplan.solvers.adp_problem import from_switched_lq
+from sensorplan.solvers.switched.adp.functions import Scales, dhp_terms_function, network_functions
+from sensorplan.solvers.switched.adp.problem import from_switched_lq
 from sensorplan.studies.verify import central_difference, compare, register_check
 
 N_POINTS = 40

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sensorplan.solvers.ip_controller import ObstacleSlots, alpha_dot_closed_form, closed_loop
+from sensorplan.solvers.potential.controller import ObstacleSlots, alpha_dot_closed_form, closed_loop
 from sensorplan.studies.checks.potential import collision_free_point, random_scene
 from sensorplan.studies.verify import CheckResult, register_check
 

@@ -7,7 +7,7 @@ Methods (the table :data:`METHODS`; adding one is one entry):
 * ``shooting`` -- multiple-shooting QP with the mode sequence fixed to the exact one;
 * ``minlp``    -- free modes by bonmin on the convex disaggregated MIQP;
 * ``relaxed``  -- its convex relaxation (``lower_bound``);
-* ``adp``      -- hybrid ADP, when :mod:`sensorplan.solvers.hybrid_adp` is installed.
+* ``adp``      -- hybrid ADP, when :mod:`sensorplan.solvers.switched.adp.hybrid` is installed.
 
 ``cost`` is always (6.17) re-evaluated by simulating the returned controls;
 methods other than ``exact`` also report ``exact_cost`` and ``relative_gap``
@@ -27,13 +27,13 @@ HELP = "switched LQ problem of Section 6.3 (6.15)-(6.18): exact, SDRE, multiple 
 
 
 def _exact(problem, args):
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.exact import solve_exact
 
     return solve_exact(problem).to_dict()
 
 
 def _with_gap(problem, result: dict) -> dict:
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.exact import solve_exact
 
     exact = solve_exact(problem)
     result["exact_cost"] = float(exact.cost)
@@ -45,26 +45,26 @@ def _with_gap(problem, result: dict) -> dict:
 
 
 def _sdre(problem, args):
-    from sensorplan.solvers.sdre import solve_sdre
+    from sensorplan.solvers.switched.sdre import solve_sdre
 
     return _with_gap(problem, solve_sdre(problem).to_dict())
 
 
 def _shooting(problem, args):
-    from sensorplan.ocp.switched_lq import fixed_sequence_qp
-    from sensorplan.solvers.switched_lqr import solve_exact
+    from sensorplan.solvers.switched.shooting import fixed_sequence_qp
+    from sensorplan.solvers.switched.exact import solve_exact
 
     return _with_gap(problem, fixed_sequence_qp(problem, solve_exact(problem).modes).to_dict())
 
 
 def _minlp(problem, args):
-    from sensorplan.ocp.switched_lq import solve_minlp
+    from sensorplan.solvers.switched.shooting import solve_minlp
 
     return _with_gap(problem, solve_minlp(problem).to_dict())
 
 
 def _relaxed(problem, args):
-    from sensorplan.ocp.switched_lq import solve_relaxed
+    from sensorplan.solvers.switched.shooting import solve_relaxed
 
     return _with_gap(problem, solve_relaxed(problem).to_dict())
 
@@ -72,9 +72,8 @@ def _relaxed(problem, args):
 METHODS = {"exact": _exact, "sdre": _sdre, "shooting": _shooting, "minlp": _minlp, "relaxed": _relaxed}
 
 try:  # hybrid ADP (the "adp" area) plugs in when present
-    from sensorplan.solvers import hybrid_adp as _hybrid_adp
-
-    METHODS["adp"] = lambda problem, args: _with_gap(problem, _hybrid_adp.solve_for_cli(problem, seed=args.seed))
+    from sensorplan.solvers.switched.adp.hybrid import solve_for_cli
+    METHODS["adp"] = lambda problem, args: _with_gap(problem, solve_for_cli(problem, seed=args.seed))
 except ImportError:  # pragma: no cover - depends on the installed areas
     pass
 

@@ -5,10 +5,10 @@ import pytest
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.velocity_fields import ZOOM_LEVELS, WORKSPACE
-from sensorplan.solvers.camera_mission import MissionSettings, run_mission
-from sensorplan.solvers.camera_strategies import FovChoice, plan_heuristic, plan_mi, plan_random
-from sensorplan.solvers.dpgp import GibbsSettings
-from sensorplan.solvers.particle_filter import ParticleSet, in_rectangle
+from sensorplan.solvers.camera.mission import MissionSettings, run_mission
+from sensorplan.solvers.camera.strategies import FovChoice, plan_heuristic, plan_mi, plan_random
+from sensorplan.solvers.camera.dpgp import GibbsSettings
+from sensorplan.solvers.camera.particle_filter import ParticleSet, in_rectangle
 from sensorplan.studies.catalog import camera_ekl_map, camera_intruder
 
 FALLBACK = FovChoice((0.0, 0.0, 5.0, 5.0), 0)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from sensorplan.models.errors import InputError
-from sensorplan.solvers.coverage import (
+from sensorplan.solvers.camera.coverage import (
     best_zoom_rectangle,
     brute_force_rectangle,
     max_weight_rectangle,

@@ -3,7 +3,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from sensorplan.models.velocity_fields import N_FIELDS, ZOOM_LEVELS, measure, simulate_trajectory, velocity
-from sensorplan.solvers.dpgp import GibbsSettings, TrackData, association_probabilities, fit_dpgp
+from sensorplan.solvers.camera.dpgp import GibbsSettings, TrackData, association_probabilities, fit_dpgp
 
 
 def _track(field, rng, zoom=ZOOM_LEVELS[0]):

@@ -5,7 +5,7 @@ from scipy.integrate import trapezoid
 
 from sensorplan.models.expected_kl import expected_kl, precompute
 from sensorplan.models.gp import fit_gp
-from sensorplan.solvers.particle_filter import (
+from sensorplan.solvers.camera.particle_filter import (
     ParticleSet,
     in_rectangle,
     initial_particles,

@@ -8,8 +8,8 @@ from shapely import Point
 from sensorplan.models import geometry as geo
 from sensorplan.models.errors import InputError
 from sensorplan.models.potential import PotentialParameters, convex_polygon_distance, pack_convex_polygon
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
+from sensorplan.solvers.potential.controller import Bounds, Gains, closed_loop, simulate
+from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies.checks import dilation
 from sensorplan.studies.checks.potential import normwise
 from sensorplan.studies.verify import run_checks
@@ -61,7 +61,7 @@ def test_dilation_margin_must_lie_in_open_interval():
         with pytest.raises(InputError):
             geo.dilated_c_target(goal, bad)
     with pytest.raises(InputError):
-        ip.Gains(dilation=1.0)
+        Gains(dilation=1.0)
 
 
 def test_symbolic_distance_equals_shapely_distance():
@@ -102,13 +102,13 @@ def test_near_mode_stops_in_the_dilated_c_target():
     """(4.27) with CT'_i: the robot ends inside CT'_i (not at xi_i), at rest, at heading beta_i,
     with Vdot <= 0 (1e-9) and the near-mode acceleration -k1 v wherever it is inside CT'_i."""
     rng = np.random.default_rng(21)
-    loop = ip.closed_loop(1, params=PotentialParameters(walls=False), bounds=ip.Bounds.none(), n_slots=0)
+    loop = closed_loop(1, params=PotentialParameters(walls=False), bounds=Bounds.none(), n_slots=0)
     for _ in range(3):
-        ws = sc.single_target(rng)
-        chi0 = sc.start_around(rng, ws.targets[0].centroid.coords[0])
+        ws = single_target(rng)
+        chi0 = start_around(rng, ws.targets[0].centroid.coords[0])
         goal = geo.target_goal(ws.targets[0], ROBOT, chi0[:2], ws)
         ct = geo.dilated_c_target(goal, loop.gains.dilation_margin(goal.radius))
-        tr = ip.simulate(loop, ws, chi0, t_final=30.0, measure=False)
+        tr = simulate(loop, ws, chi0, t_final=30.0, measure=False)
         x = tr.chi[-1, :2]
         assert ct.buffer(1e-6).covers(Point(x)) and np.linalg.norm(x - goal.xi) > 1e-3
         assert abs(tr.chi[-1, 3]) < 1e-3 and abs(np.angle(np.exp(1j * (goal.beta - tr.chi[-1, 2])))) < 1e-3

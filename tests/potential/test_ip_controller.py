@@ -5,22 +5,23 @@ import pytest
 from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot, in_c_target
 from sensorplan.models.potential import PotentialParameters
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
+from sensorplan.solvers.potential.controller import (
+    Bounds, Gains, ObstacleSlots, closed_loop, closed_loop_for, goals_from, simulate, simulate_team)
+from sensorplan.solvers.potential.scenarios import narrow_passage, single_target, start_around
 from sensorplan.studies.verify import run_checks
 
 FREE = PotentialParameters(walls=False)  # assumption (ii): no obstacles within d0
 
 
-@pytest.mark.parametrize("bounds", [ip.Bounds.none(), ip.Bounds()], ids=["unbounded", "bounds-5.1"])
+@pytest.mark.parametrize("bounds", [Bounds.none(), Bounds()], ids=["unbounded", "bounds-5.1"])
 def test_reaches_cylinder_and_heading_from_random_starts(bounds):
     rng = np.random.default_rng(11)
-    loop = ip.closed_loop(1, params=FREE, bounds=bounds, n_slots=0)
+    loop = closed_loop(1, params=FREE, bounds=bounds, n_slots=0)
     for _ in range(6):
-        ws = sc.single_target(rng)
-        chi0 = sc.start_around(rng, ws.targets[0].centroid.coords[0])
-        xi, beta = ip.goals_from(ws, Robot(), chi0[:2])
-        tr = ip.simulate(loop, ws, chi0, t_final=40.0, measure=False)
+        ws = single_target(rng)
+        chi0 = start_around(rng, ws.targets[0].centroid.coords[0])
+        xi, beta = goals_from(ws, Robot(), chi0[:2])
+        tr = simulate(loop, ws, chi0, t_final=40.0, measure=False)
         switched = np.flatnonzero(tr.mode > 0)
         assert switched.size, "never entered the cylinder"
         k = switched[0]
@@ -37,15 +38,15 @@ def test_reaches_cylinder_and_heading_from_random_starts(bounds):
 def test_lyapunov_derivative_nonpositive_under_assumptions():
     """(4.32) and (4.35): Vdot = -k1 v^2 - k0 e^2 <= 0 with one target and no obstacles."""
     rng = np.random.default_rng(12)
-    loop = ip.closed_loop(1, params=FREE, bounds=ip.Bounds.none(), n_slots=0)
+    loop = closed_loop(1, params=FREE, bounds=Bounds.none(), n_slots=0)
     g = loop.gains
     for _ in range(5):
-        ws = sc.single_target(rng)
-        chi0 = sc.start_around(rng, ws.targets[0].centroid.coords[0])
-        xi, beta = ip.goals_from(ws, Robot(), chi0[:2])
-        tr = ip.simulate(loop, ws, chi0, t_final=30.0, measure=False)
+        ws = single_target(rng)
+        chi0 = start_around(rng, ws.targets[0].centroid.coords[0])
+        xi, beta = goals_from(ws, Robot(), chi0[:2])
+        tr = simulate(loop, ws, chi0, t_final=30.0, measure=False)
         assert np.max(tr.lyap_dot) <= 1e-9
-        empty = ip.ObstacleSlots(ws, loop).empty
+        empty = ObstacleSlots(ws, loop).empty
         alpha = np.array([float(loop.derivatives(c, xi, ws.values, [1], [], empty, [ws.width, ws.height])[3])
                           for c in tr.chi])
         wrap = lambda a: np.angle(np.exp(1j * a))
@@ -62,9 +63,9 @@ def test_alpha_dot_check_passes():
 
 def test_two_robots_pass_the_narrow_passage_without_collision():
     """Fig. 5.1: robot-robot repulsion (4.15) keeps the discs apart in the passage."""
-    ws, starts = sc.narrow_passage()
-    loop = ip.closed_loop_for(ws, n_robots=2)
-    a, b = ip.simulate_team(loop, ws, starts, t_final=60.0, assigned=[[0], [1]])
+    ws, starts = narrow_passage()
+    loop = closed_loop_for(ws, n_robots=2)
+    a, b = simulate_team(loop, ws, starts, t_final=60.0, assigned=[[0], [1]])
     n = min(len(a.t), len(b.t))
     gap = np.linalg.norm(a.chi[:n, :2] - b.chi[:n, :2], axis=1) - 2 * Robot().radius
     assert gap.min() > 0
@@ -76,9 +77,9 @@ def test_two_robots_pass_the_narrow_passage_without_collision():
 
 
 def test_bad_inputs():
-    ws = sc.single_target(np.random.default_rng(0))
-    loop = ip.closed_loop(1)
+    ws = single_target(np.random.default_rng(0))
+    loop = closed_loop(1)
     with pytest.raises(InputError):
-        ip.simulate(loop, ws, [1, 2, 3])
+        simulate(loop, ws, [1, 2, 3])
     with pytest.raises(InputError):
-        ip.Gains(epsilon=1.0, epsilon_exit=0.5)
+        Gains(epsilon=1.0, epsilon_exit=0.5)

@@ -3,18 +3,18 @@ import numpy as np
 import pytest
 
 from sensorplan.models.errors import InputError
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
+from sensorplan.solvers.potential.controller import closed_loop_for, simulate_team, yield_clearances
+from sensorplan.solvers.potential.scenarios import narrow_passage
 from sensorplan.studies.catalog import ip_narrow_passage as npp
 
 
 def test_robot_yields_to_every_robot_of_lower_index():
-    np.testing.assert_array_equal(ip.yield_clearances(0, 3, 0.5), [0.0, 0.0])
-    np.testing.assert_array_equal(ip.yield_clearances(1, 3, 0.5), [0.5, 0.0])
-    np.testing.assert_array_equal(ip.yield_clearances(2, 3, 0.5), [0.5, 0.5])
-    ws, starts = sc.narrow_passage(5.0)
+    np.testing.assert_array_equal(yield_clearances(0, 3, 0.5), [0.0, 0.0])
+    np.testing.assert_array_equal(yield_clearances(1, 3, 0.5), [0.5, 0.0])
+    np.testing.assert_array_equal(yield_clearances(2, 3, 0.5), [0.5, 0.5])
+    ws, starts = narrow_passage(5.0)
     with pytest.raises(InputError):
-        ip.simulate_team(ip.closed_loop_for(ws, n_robots=2), ws, starts, 1.0, yield_clearance=-1.0)
+        simulate_team(closed_loop_for(ws, n_robots=2), ws, starts, 1.0, yield_clearance=-1.0)
 
 
 def test_in_the_5m_passage_robot_2_gives_way_and_both_measure():

@@ -3,28 +3,27 @@ import numpy as np
 import pytest
 
 from sensorplan.models.errors import InputError
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import ip_scenarios as sc
-from sensorplan.solvers import roadmap as rm
-
-
+from sensorplan.solvers.potential.controller import closed_loop_for, goals_from, simulate
+from sensorplan.solvers.potential.scenarios import concave_obstacle
+from sensorplan.solvers.potential.roadmap import (
+    absorbing_chain, escape_until_measured, is_trapped, sampling_grid)
 @pytest.fixture(scope="module")
 def trapped():
-    ws, start = sc.concave_obstacle()
-    loop = ip.closed_loop_for(ws)
-    tr = ip.simulate(loop, ws, start, t_final=20.0)
+    ws, start = concave_obstacle()
+    loop = closed_loop_for(ws)
+    tr = simulate(loop, ws, start, t_final=20.0)
     return ws, loop, tr
 
 
 def test_concave_obstacle_traps_the_ip_controller(trapped):
     ws, loop, tr = trapped
-    assert rm.is_trapped(tr) and not tr.measured
+    assert is_trapped(tr) and not tr.measured
 
 
 def test_sampling_follows_exp_minus_u(trapped):
     ws, loop, tr = trapped
-    xi, _ = ip.goals_from(ws, loop.robot, tr.chi[-1, :2])
-    grid = rm.sampling_grid(ws, tr.chi[-1], 12.0, xi, params=loop.params)
+    xi, _ = goals_from(ws, loop.robot, tr.chi[-1, :2])
+    grid = sampling_grid(ws, tr.chi[-1], 12.0, xi, params=loop.params)
     assert grid.probabilities.sum() == pytest.approx(1.0)
     ratio = grid.probabilities / np.exp(-grid.potential / loop.params.gain)
     assert np.allclose(ratio, ratio[0], rtol=1e-9)
@@ -36,7 +35,7 @@ def test_sampling_follows_exp_minus_u(trapped):
 
 def test_escape_reaches_a_target(trapped):
     ws, loop, tr = trapped
-    target, iterations, results = rm.escape_until_measured(loop, ws, tr.chi[-1], np.random.default_rng(1))
+    target, iterations, results = escape_until_measured(loop, ws, tr.chi[-1], np.random.default_rng(1))
     assert target in (0, 1) and iterations >= 1
     res = results[-1]
     assert res.path[0] == 0 and res.roadmap.graph.number_of_nodes() >= 2
@@ -47,7 +46,7 @@ def test_absorbing_chain_matches_simulation():
     rng = np.random.default_rng(2)
     B = rng.uniform(size=(3, 3))
     B = 0.8 * B / B.sum(axis=1, keepdims=True) * rng.uniform(0.5, 1.0, size=(3, 1))
-    chain = rm.absorbing_chain(B)
+    chain = absorbing_chain(B)
     assert np.all(chain["c"] <= chain["bound"] + 1e-12)
     visits = []
     for _ in range(4000):
@@ -60,4 +59,4 @@ def test_absorbing_chain_matches_simulation():
         visits.append(n)
     assert np.mean(visits) == pytest.approx(chain["c"][0], rel=0.05)
     with pytest.raises(InputError):
-        rm.absorbing_chain(np.ones(3))
+        absorbing_chain(np.ones(3))

@@ -7,10 +7,9 @@ import numpy as np
 
 from sensorplan.models import geometry as geo
 from sensorplan.models import unicycle
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import treasure_hunt as th
-
-
+from sensorplan.solvers.potential.controller import (
+    ObstacleSlots, TargetFinder, closed_loop_for, pack_dilated, simulate, simulate_team)
+from sensorplan.solvers.potential.treasure_hunt import IP_PARAMETERS, draw_scenario
 @lru_cache(maxsize=8)
 def _plain_step(loop):
     """``loop.step`` as it was built before the fast path: ``rhs`` and RK4 with the held
@@ -40,14 +39,14 @@ def reference_simulate_team(loop, workspace, chi0s, t_final, dt=0.05, active=Non
     def plan(c):
         found = [geo.target_goal(t, robot, c[:2], workspace) for t in workspace.targets]
         return (np.concatenate([g.xi for g in found]), np.array([g.beta for g in found]),
-                ip.pack_dilated(found, loop.gains, loop.n_dilated))
+                pack_dilated(found, loop.gains, loop.n_dilated))
 
     goals = [plan(c) for c in chis]
     unclassified = np.ones(M) if active is None else np.asarray(active, float).copy()
     mask = [np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
             for r in range(R)]
-    slots = ip.ObstacleSlots(workspace, loop)
-    finder = ip.TargetFinder(workspace, robot)
+    slots = ObstacleSlots(workspace, loop)
+    finder = TargetFinder(workspace, robot)
     size = np.array([workspace.width, workspace.height])
     n = int(round(t_final / dt))
     rows = [[] for _ in range(R)]
@@ -110,10 +109,10 @@ def _assert_same(fast, reference):
 def test_team_of_three_with_assignments_matches_per_robot_loop():
     """A treasure-hunt team (27 targets, 17 obstacles, repulsion (4.15), assigned targets,
     classification switching targets off and replanning the goals)."""
-    scenario = th.draw_scenario(np.random.default_rng(3), 27, 17)
-    loop = ip.closed_loop_for(scenario.workspace, n_robots=3, params=th.IP_PARAMETERS)
+    scenario = draw_scenario(np.random.default_rng(3), 27, 17)
+    loop = closed_loop_for(scenario.workspace, n_robots=3, params=IP_PARAMETERS)
     starts = list(scenario.starts)
-    fast = ip.simulate_team(loop, scenario.workspace, starts, 15.0, assigned=scenario.assigned)
+    fast = simulate_team(loop, scenario.workspace, starts, 15.0, assigned=scenario.assigned)
     reference = reference_simulate_team(loop, scenario.workspace, starts, 15.0, assigned=scenario.assigned)
     assert sum(len(m) for _, m in reference) >= 2, "scenario should classify targets (replans)"
     assert any(np.any(rows[:, 7] > 0) for rows, _ in reference), "scenario should switch to (4.27)"
@@ -124,8 +123,8 @@ def test_single_robot_and_classical_team_match_per_robot_loop():
     rng = np.random.default_rng(5)
     ws = geo.random_workspace(rng, 15, 10)
     chi0 = np.r_[geo.free_configuration(rng, ws, geo.Robot()), 0.0]
-    loop1 = ip.closed_loop_for(ws)
-    _assert_same([ip.simulate(loop1, ws, chi0, 10.0)], reference_simulate_team(loop1, ws, [chi0], 10.0))
+    loop1 = closed_loop_for(ws)
+    _assert_same([simulate(loop1, ws, chi0, 10.0)], reference_simulate_team(loop1, ws, [chi0], 10.0))
     starts = [np.r_[geo.free_configuration(rng, ws, geo.Robot()), 0.0] for _ in range(3)]
-    loop3 = ip.closed_loop_for(ws, n_robots=3, kind="classical")
-    _assert_same(ip.simulate_team(loop3, ws, starts, 10.0), reference_simulate_team(loop3, ws, starts, 10.0))
+    loop3 = closed_loop_for(ws, n_robots=3, kind="classical")
+    _assert_same(simulate_team(loop3, ws, starts, 10.0), reference_simulate_team(loop3, ws, starts, 10.0))

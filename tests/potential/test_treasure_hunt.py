@@ -5,27 +5,28 @@ import pytest
 from sensorplan.models import sensors
 from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot
-from sensorplan.solvers import treasure_hunt as th
-from sensorplan.solvers.rrit import RRITParameters, importance
+from sensorplan.solvers.potential.treasure_hunt import (
+    Classification, GPR, N_ROBOTS, V_FLOOR, draw_classification, draw_scenario, run_method)
+from sensorplan.solvers.potential.baselines.rrit import RRITParameters, importance
 from sensorplan.studies.catalog import treasure_hunt as study
 
 
 def test_scenario_beliefs_and_values_come_from_the_sensor_model():
-    cls = th.draw_classification(np.random.default_rng(0), 40)
+    cls = draw_classification(np.random.default_rng(0), 40)
     assert np.allclose(cls.values, np.maximum(
-        sensors.expected_information_value(cls.prior, cls.condition, th.GPR), th.V_FLOOR))
+        sensors.expected_information_value(cls.prior, cls.condition, GPR), V_FLOOR))
     assert np.all(cls.values <= np.log(2) + 1e-12)  # nats: at most H(theta) of a binary class
     measured = {0, 3, 7}
     b = cls.beliefs(measured)
     for i in range(40):
-        expected = sensors.posterior(cls.prior[i], cls.z[i], cls.condition[i], th.GPR) if i in measured else cls.prior[i]
+        expected = sensors.posterior(cls.prior[i], cls.z[i], cls.condition[i], GPR) if i in measured else cls.prior[i]
         assert np.allclose(b[i], expected)
     assert cls.performance(set()) == 0
     assert cls.performance(measured) == sensors.classification_performance(cls.truth, cls.prior, b)
 
 
 def test_nc_counts_gpr_minus_ir_correct():
-    cls = th.Classification(truth=np.array([0, 1]), prior=np.array([[0.4, 0.6], [0.3, 0.7]]),
+    cls = Classification(truth=np.array([0, 1]), prior=np.array([[0.4, 0.6], [0.3, 0.7]]),
                             condition=np.array([0, 0]), z=np.array([3, 0]), values=np.ones(2))
     assert cls.performance(set()) == 0
     assert cls.performance({0}) == 1  # a strong return in dry soil fixes target 0
@@ -33,10 +34,10 @@ def test_nc_counts_gpr_minus_ir_correct():
 
 
 def test_team_paths_keep_apart_and_metrics_come_from_the_sensor_module():
-    scenario = th.draw_scenario(np.random.default_rng(2), 12, 6)
+    scenario = draw_scenario(np.random.default_rng(2), 12, 6)
     paths = []
-    row = th.run_method(scenario, "IP", 10.0, np.random.default_rng(0), paths=paths)
-    assert len(paths) == th.N_ROBOTS
+    row = run_method(scenario, "IP", 10.0, np.random.default_rng(0), paths=paths)
+    assert len(paths) == N_ROBOTS
     assert row["D"] == pytest.approx(sum(sensors.distance_travelled(p) for p in paths))
     assert row["eta"] == pytest.approx(sensors.sensor_efficiency(row["N_c"], row["D"]))
     n = min(len(p) for p in paths)
@@ -65,7 +66,7 @@ def test_study_quick_point_and_claims(tmp_path):
         assert len(results) == 1 and isinstance(results[0].reproduced, bool)
     assert study.plot_table(table, tmp_path)[0].exists()
     with pytest.raises(InputError):
-        th.run_method(th.draw_scenario(np.random.default_rng(0), 5, 3), "nope", 5.0, np.random.default_rng(0))
+        run_method(draw_scenario(np.random.default_rng(0), 5, 3), "nope", 5.0, np.random.default_rng(0))
 
 
 @pytest.mark.slow
@@ -78,9 +79,9 @@ def test_paths_figure(tmp_path):
 def test_ird_roadmap_edges_are_collision_free():
     from shapely import LineString
     from sensorplan.models.geometry import Robot, random_workspace
-    from sensorplan.solvers import ird
+    from sensorplan.solvers.potential.baselines.ird import IRDParameters, build_prm
     ws = random_workspace(np.random.default_rng(4), 6, 6, width=30, height=30)
-    G, pts = ird.build_prm(ws, np.random.default_rng(5), ird.IRDParameters(n_milestones=80))
+    G, pts = build_prm(ws, np.random.default_rng(5), IRDParameters(n_milestones=80))
     assert G.number_of_edges() > 50
     for a, b in G.edges:
         swept = LineString([pts[a], pts[b]]).buffer(Robot().radius)
@@ -90,34 +91,36 @@ def test_ird_roadmap_edges_are_collision_free():
 def test_cell_decomposition_cells_are_free_and_cover_the_free_space():
     import shapely
     from sensorplan.models.geometry import Robot, c_obstacle, random_workspace, target_goal
-    from sensorplan.solvers import cell_decomposition as cd
+    from sensorplan.solvers.potential.baselines.cell_decomposition import (
+        connectivity_graph, decompose)
     ws = random_workspace(np.random.default_rng(6), 5, 5, width=30, height=30)
     robot = Robot()
     slices = [target_goal(t, robot, (15, 15), ws).slice for t in ws.targets]
-    observed, void = cd.decompose(ws, robot, slices)
+    observed, void = decompose(ws, robot, slices)
     free = ws.bounds.buffer(-robot.radius).difference(shapely.union_all([c_obstacle(o, robot) for o in ws.obstacles]))
     total = sum(c.area for c in observed + void)
     assert total == pytest.approx(free.area, rel=1e-6)
     assert all(c.area > 0 for c in observed) and observed
-    G, pts = cd.connectivity_graph(observed + void)
+    G, pts = connectivity_graph(observed + void)
     assert G.number_of_edges() >= len(observed + void) - 1
 
 
 def test_graph_following_replans_from_where_the_robot_is():
     """Regression: a leg that timed out used to count as reaching its node, so the robot
     ping-ponged between sliver-cell waypoints (here 100 s without reaching its one target)."""
-    from sensorplan.solvers import cell_decomposition as cd
+    from sensorplan.solvers.potential.baselines.cell_decomposition import (
+        run_cell_decomposition)
     seeds = np.random.SeedSequence(3).spawn(6)
-    scenario = th.draw_scenario(np.random.default_rng(seeds[0]), 27, 17)
+    scenario = draw_scenario(np.random.default_rng(seeds[0]), 27, 17)
     assert scenario.assigned[1] == [25]
-    measured, states = cd.run_cell_decomposition(scenario.workspace, scenario.starts[1], [25], 100.0)
+    measured, states = run_cell_decomposition(scenario.workspace, scenario.starts[1], [25], 100.0)
     assert 25 in measured and measured[25] < 60.0
     assert np.linalg.norm(states[-1, :2] - states[0, :2]) > 10.0
 
 
 def test_settled_leg_ends_at_the_goal_heading():
     from sensorplan.models.geometry import random_workspace
-    from sensorplan.solvers.waypoint_legs import WaypointRobot
+    from sensorplan.solvers.potential.baselines.waypoint_legs import WaypointRobot
     ws = random_workspace(np.random.default_rng(2), 3, 0, width=20, height=20)
     robot = WaypointRobot(ws, np.array([5.0, 5.0, 0.0, 0.0]), [0])
     assert robot.drive(np.array([8.0, 5.0]), 2.0, 30.0, settle=True)

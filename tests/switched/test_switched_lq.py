@@ -8,9 +8,9 @@ import pytest
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, chapter6_example, random_switched_lq
-from sensorplan.ocp.switched_lq import fixed_sequence_qp, solve_minlp, solve_relaxed
-from sensorplan.solvers.sdre import solve_sdre
-from sensorplan.solvers.switched_lqr import (brute_force, fixed_sequence_lq, fixed_sequence_riccati,
+from sensorplan.solvers.switched.shooting import fixed_sequence_qp, solve_minlp, solve_relaxed
+from sensorplan.solvers.switched.sdre import solve_sdre
+from sensorplan.solvers.switched.exact import (brute_force, fixed_sequence_lq, fixed_sequence_riccati,
                                              infinite_horizon_gains, prune, solve_exact)
 
 # (seed, modes, states, horizon): 24 random instances, horizons up to 12, M^N <= 4096.

@@ -7,8 +7,8 @@ from scipy.stats import chi2
 
 from sensorplan.models.tracking import (
     TrackingParameters, in_fov, range_bearing_jacobian_closed_form, target_measurement, target_noise)
-from sensorplan.solvers.tracking_sim import simulate
-from sensorplan.solvers.visibility import (
+from sensorplan.solvers.visibility.simulation import simulate
+from sensorplan.solvers.visibility.controllers import (
     OneStepNLP, Situation, algorithm_a1, optimized_visibility_controller, potential_controller)
 from sensorplan.studies.verify import run_checks
 
@@ -121,8 +121,8 @@ def test_literal_a1_stops_when_leaving_u():
 
 
 def test_information_mpc_with_one_step_is_the_one_step_nlp():
-    from sensorplan.solvers.visibility import situation_from_belief
-    from sensorplan.solvers.visibility_mpc import InformationMPC
+    from sensorplan.solvers.visibility.controllers import situation_from_belief
+    from sensorplan.solvers.visibility.mpc import InformationMPC
 
     params = TrackingParameters()
     mpc = InformationMPC(params, horizon=1, distance_weight=0.0)

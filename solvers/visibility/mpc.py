@@ -29,7 +29,7 @@ from sensorplan.models.detection import detection_probability_expr
 from sensorplan.models.tracking import TrackingParameters, target_noise
 from sensorplan.models.unicycle import discrete_rhs
 from sensorplan.ocp.problem import OCP
-from sensorplan.solvers.visibility import Situation, potential_control
+from sensorplan.solvers.visibility.controllers import Situation, potential_control
 
 
 def _sym2(v):

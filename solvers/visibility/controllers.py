@@ -17,7 +17,7 @@ so that the predicted FOV ``S(q_r(k+1))``, ``q_r(k+1) = q_r(k) + B_r u_r``
 - :func:`potential_control`: the baseline (5.5)-(5.7).
 - :class:`OneStepNLP`: (4.93)-(4.94) solved by IPOPT (CasADi ``nlpsol``), the
   reference for Algorithm A.1's step.
-- :class:`~sensorplan.solvers.visibility_mpc.InformationMPC`: beyond the dissertation, a receding-horizon
+- :class:`~sensorplan.solvers.visibility.mpc.InformationMPC`: beyond the dissertation, a receding-horizon
   multiple-shooting OCP (``sensorplan.ocp``) maximising ``sum_k P_d`` over
   ``H`` steps with the target predicted open loop by (5.8)-(5.9).
 """

@@ -41,6 +41,7 @@ import numpy as np
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, SwitchedTrajectory, trajectory
 from sensorplan.ocp.problem import OCP
+from sensorplan.solvers.switched.exact import riccati_step
 
 
 def _quad(v, M) -> ca.SX:
@@ -126,15 +127,11 @@ def disaggregated_ocp(problem: SwitchedLQ, m_x: float, m_u: float, discrete: boo
 
 def _upper_bound(problem: SwitchedLQ) -> float:
     """The best single-mode finite-horizon LQR cost: a feasible value of (6.17)."""
-    from sensorplan.models.switched import SwitchedLQ as _  # noqa: F401  (models only)
-
     best = np.inf
-    for mode in range(problem.n_modes):
+    for mode in range(1, problem.n_modes + 1):
         P = problem.Pf
-        A, B, Q, R = problem.A[mode], problem.B[mode], problem.Q[mode], problem.R[mode]
         for _k in range(problem.N):
-            K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-            P = Q + A.T @ P @ (A - B @ K)
+            P, _gain = riccati_step(problem, mode, P)
         best = min(best, float(problem.x0 @ P @ problem.x0))
     return best
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from sensorplan.models.geometry import Workspace
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers.roadmap import local_planner
+from sensorplan.solvers.potential.controller import TargetFinder, simulate
+from sensorplan.solvers.potential.roadmap import local_planner
 
 
 class WaypointRobot:
@@ -28,7 +28,7 @@ class WaypointRobot:
 
     def __init__(self, workspace: Workspace, chi0, assigned, dt: float = 0.05):
         self.planner = local_planner(workspace)
-        self.finder = ip.TargetFinder(workspace, self.planner.robot)
+        self.finder = TargetFinder(workspace, self.planner.robot)
         # the controller is driven to a single goal: a one-target workspace with the same obstacles
         self._single_goal = Workspace(workspace.width, workspace.height, workspace.targets[:1],
                                       workspace.obstacles, np.array([0.3]))
@@ -50,7 +50,7 @@ class WaypointRobot:
         the goal C-target). Targets whose C-target is entered on the way are measured
         (time stamped). Returns whether the leg ended at its goal (not at ``t_max``).
         """
-        leg = ip.simulate(self.planner, self._single_goal, self.chi, t_final=t_max, dt=self.dt,
+        leg = simulate(self.planner, self._single_goal, self.chi, t_final=t_max, dt=self.dt,
                           xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
         arrived = leg.mode > 0
         if settle:

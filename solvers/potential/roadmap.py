@@ -15,26 +15,26 @@ proportional to ``exp(-U)`` times its area and the position is uniform inside it
 heading is uniform (``U`` does not depend on ``theta``).
 
 Markov chain (4.37)-(4.41): :func:`absorbing_chain` gives ``C = (I - B)^-1``, ``c`` and the
-bound ``1/(1 - gamma)`` (4.41); :mod:`sensorplan.solvers.escape_chain` estimates ``B`` row by
+bound ``1/(1 - gamma)`` (4.41); :mod:`sensorplan.solvers.potential.escape_chain` estimates ``B`` row by
 row from closed-loop runs (one row per local minimum) and simulates the sampling chain.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import networkx as nx
 import numpy as np
 import shapely
 from shapely import Point
 
-from sensorplan.models.errors import InputError
+from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.geometry import Workspace
-from sensorplan.models.potential import information_potential
-from sensorplan.solvers import ip_controller as ip
+from sensorplan.models.potential import PotentialParameters, information_potential
+from sensorplan.solvers.potential.controller import (
+    ClosedLoop, ObstacleSlots, Trajectory, closed_loop, goals_from, simulate)
 
 
-def is_trapped(traj: ip.Trajectory, window: float = 4.0, tolerance: float = 0.3) -> bool:
+def is_trapped(traj: Trajectory, window: float = 4.0, tolerance: float = 0.3) -> bool:
     """Local-minimum detection: over the last ``window`` s the robot, in the far mode (4.22),
     moved less than ``tolerance`` m and measured nothing new."""
     if traj.t[-1] < window:
@@ -73,7 +73,7 @@ def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=No
     (K, 2) are robots standing still: ``U`` includes their barrier (4.15) and cells that
     collide with them are not free.
     """
-    loop_params = params or ip.PotentialParameters()
+    loop_params = params or PotentialParameters()
     temperature = loop_params.gain if temperature is None else float(temperature)
     if not temperature > 0:
         raise InputError("temperature", "must be positive")
@@ -133,11 +133,11 @@ def local_planner(workspace: Workspace, n_vertices: int | None = None, n_slots: 
     repelled by ``n_others`` other robots (4.15)."""
     n_vertices = n_vertices or max([len(o.exterior.coords) - 1 for o in workspace.obstacles] + [3])
     n_slots = min(5, len(workspace.obstacles)) if n_slots is None else n_slots
-    return ip.closed_loop(1, n_slots=n_slots, n_vertices=n_vertices, n_others=n_others)
+    return closed_loop(1, n_slots=n_slots, n_vertices=n_vertices, n_others=n_others)
 
 
-def connect(planner: ip.ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max: float = 15.0,
-            value: float = 0.3, others=None) -> ip.Trajectory | None:
+def connect(planner: ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max: float = 15.0,
+            value: float = 0.3, others=None) -> Trajectory | None:
     """Local planner: drive from ``start_chi`` to milestone ``goal_q`` with the switched controller.
 
     ``others`` (K, 2) are robots waiting in place: the planner (built with ``n_others = K``) is
@@ -150,9 +150,9 @@ def connect(planner: ip.ClosedLoop, workspace: Workspace, start_chi, goal_q, t_m
     beta = np.array([goal_q[2]])
     others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
     try:
-        tr = ip.simulate(planner, single, start_chi, t_final=t_max, xi=xi, beta=beta, measure=False,
+        tr = simulate(planner, single, start_chi, t_final=t_max, xi=xi, beta=beta, measure=False,
                          standing=others)
-    except ip.SolverError:
+    except SolverError:
         return None
     hit = np.flatnonzero(tr.mode > 0)
     if hit.size == 0:
@@ -165,7 +165,7 @@ def connect(planner: ip.ClosedLoop, workspace: Workspace, start_chi, goal_q, t_m
         p = Point(chi[:2])
         if any(o.distance(p) <= r for o in workspace.obstacles):
             return None
-    return ip.Trajectory(tr.t[:k + 1], tr.chi[:k + 1], tr.u[:k + 1], tr.mode[:k + 1], tr.lyap[:k + 1],
+    return Trajectory(tr.t[:k + 1], tr.chi[:k + 1], tr.u[:k + 1], tr.mode[:k + 1], tr.lyap[:k + 1],
                          tr.lyap_dot[:k + 1], tr.rho[:k + 1])
 
 
@@ -221,17 +221,17 @@ def _potential_at(grid: SamplingGrid, points: np.ndarray) -> np.ndarray:
 # Markov chain (4.37)-(4.41)
 # ---------------------------------------------------------------------------
 
-def basin_of(loop: ip.ClosedLoop, workspace: Workspace, q, t_final: float = 40.0) -> int:
+def basin_of(loop: ClosedLoop, workspace: Workspace, q, t_final: float = 40.0) -> int:
     """Which target the IP controller converges to from ``q`` at rest (-1: a local minimum).
 
     The heading starts along ``alpha`` (4.23), the steepest-descent direction.
     """
-    slots = ip.ObstacleSlots(workspace, loop)
-    xi, beta = ip.goals_from(workspace, loop.robot, q[:2])
+    slots = ObstacleSlots(workspace, loop)
+    xi, beta = goals_from(workspace, loop.robot, q[:2])
     out = loop.derivatives(np.r_[q[:2], 0.0, 0.0], xi, workspace.values, np.ones(len(workspace.targets)), [],
                            slots.near(q), [workspace.width, workspace.height])
     chi0 = np.r_[q[:2], float(out[3]), 0.0]
-    tr = ip.simulate(loop, workspace, chi0, t_final=t_final, xi=xi, beta=beta, stop_when_measured=True)
+    tr = simulate(loop, workspace, chi0, t_final=t_final, xi=xi, beta=beta, stop_when_measured=True)
     return min(tr.measured) if tr.measured else -1
 
 
@@ -253,14 +253,14 @@ class EscapeResult:
     roadmap: Roadmap
     path: list
     path_states: np.ndarray  # (n, 4) states along the escape path
-    final: ip.Trajectory  # IP run after the escape path
+    final: Trajectory  # IP run after the escape path
     target: int  # target measured after escaping (-1: none)
 
 
-def escape(loop: ip.ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
+def escape(loop: ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
            n_milestones: int = 20, half_width: float = 12.0, t_after: float = 40.0) -> EscapeResult:
     """Escape a local minimum through the information roadmap and resume the IP controller."""
-    xi, _ = ip.goals_from(workspace, loop.robot, trapped_chi[:2])
+    xi, _ = goals_from(workspace, loop.robot, trapped_chi[:2])
     grid = sampling_grid(workspace, trapped_chi, half_width, xi, params=loop.params)
     roadmap = build_roadmap(workspace, trapped_chi, grid, rng, n_milestones)
     path = roadmap.escape_path()
@@ -269,12 +269,12 @@ def escape(loop: ip.ClosedLoop, workspace: Workspace, trapped_chi, rng: np.rando
         tr = roadmap.edges.get((a, b))
         pieces.append(tr.chi if tr is not None else roadmap.edges[(b, a)].chi[::-1])
     states = np.vstack(pieces)
-    final = ip.simulate(loop, workspace, states[-1], t_final=t_after, stop_when_measured=True)
+    final = simulate(loop, workspace, states[-1], t_final=t_after, stop_when_measured=True)
     target = min(final.measured) if final.measured else -1
     return EscapeResult(np.asarray(trapped_chi), roadmap, path, states, final, target)
 
 
-def escape_until_measured(loop: ip.ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
+def escape_until_measured(loop: ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
                           max_iterations: int = 4, **options) -> tuple[int, int, list]:
     """Repeat :func:`escape` while the robot ends trapped again: ``(target, iterations, results)``."""
     results = []

@@ -8,7 +8,7 @@ The C-target of a target is taken at its goal heading ``beta_i`` seen from the s
 (:func:`~sensorplan.models.geometry.target_goal`). The connectivity graph joins the
 centroids of cells that share an edge through the midpoint of the shared edge (arcs weigh
 their length); A* (networkx) and the (4.4) target choice then drive the robot as for IRD
-(:func:`sensorplan.solvers.ird.follow_graph`).
+(:func:`sensorplan.solvers.potential.baselines.ird.follow_graph`).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import shapely
 from shapely import Point
 
 from sensorplan.models.geometry import Robot, Workspace, c_obstacle, target_goal
-from sensorplan.solvers.ird import follow_graph
+from sensorplan.solvers.potential.baselines.ird import follow_graph
 
 
 def decompose(workspace: Workspace, robot: Robot, slices) -> tuple[list, list]:

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from sensorplan.solvers.adp_problem import SwitchedProblem
-from sensorplan.solvers.networks import MLP
+from sensorplan.solvers.switched.adp.problem import SwitchedProblem
+from sensorplan.solvers.switched.adp.networks import MLP
 
 # Gauss-Legendre nodes and weights on [0, 1]; 3 points integrate polynomials of degree 5 exactly.
 _GL_NODES = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])

@@ -26,8 +26,8 @@ from shapely import LineString, Point
 from shapely.strtree import STRtree
 
 from sensorplan.models.geometry import Robot, Workspace
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers.waypoint_legs import WaypointRobot
+from sensorplan.solvers.potential.controller import target_goal
+from sensorplan.solvers.potential.baselines.waypoint_legs import WaypointRobot
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ def run_ird(workspace: Workspace, chi0, assigned, horizon: float, rng: np.random
             p: IRDParameters = IRDParameters(), dt: float = 0.05) -> tuple[dict, np.ndarray]:
     """Drive one robot with IRD for ``horizon`` s: ``(measured {target: time}, states (n, 4))``."""
     robot = Robot()
-    goals = {i: ip.target_goal(workspace.targets[i], robot, chi0[:2], workspace) for i in assigned}
+    goals = {i: target_goal(workspace.targets[i], robot, chi0[:2], workspace) for i in assigned}
     extra = [chi0[:2]] + [goals[i].xi for i in assigned]
     G, pts = build_prm(workspace, rng, p, robot, extra)
     goal_node = {i: 1 + k for k, i in enumerate(assigned)}

@@ -23,8 +23,8 @@ import numpy as np
 from sensorplan.models.tracking import (
     TrackingParameters, in_fov, landmark_grid, sample_odometry, sample_range_bearing, target_noise,
     target_transition, wrap_angle)
-from sensorplan.solvers.ekf import Belief, nees, predict, update
-from sensorplan.solvers.visibility import Situation, situation_from_belief
+from sensorplan.solvers.visibility.ekf import Belief, nees, predict, update
+from sensorplan.solvers.visibility.controllers import Situation, situation_from_belief
 
 # controller(situation, previous control, params) -> control (2,)
 Controller = Callable[[Situation, np.ndarray, TrackingParameters], np.ndarray]

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from sensorplan.models.switched_nonlinear import SwitchedSensor
-from sensorplan.solvers import hybrid_adp as H
-from sensorplan.solvers.adp_descent import DescentCycle, levenberg_marquardt
-from sensorplan.solvers.adp_problem import from_model
+from sensorplan.solvers.switched.adp.hybrid import ADPOptions, hybrid_adp, initialise, preset
+from sensorplan.solvers.switched.adp.descent import DescentCycle, levenberg_marquardt
+from sensorplan.solvers.switched.adp.problem import from_model
 
 SMALL = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_init_samples=60,
              init_iterations=150, classifier_iterations=100, init="constant", init_control=(0.5, 0.0))
@@ -14,7 +14,7 @@ SMALL = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_in
 @pytest.fixture(scope="module")
 def sensor_learner():
     problem = from_model(SwitchedSensor(N=8, dt=0.5))
-    learner, w = H.initialise(problem, H.preset("descent", **SMALL), seed=2)
+    learner, w = initialise(problem, preset("descent", **SMALL), seed=2)
     return learner, w
 
 
@@ -71,12 +71,12 @@ def test_descent_cycles_never_increase_the_cost_and_improve_it():
     """Lemma 3 made operational: every cycle's simulated cost (6.17) is at most the previous one, and
     four cycles cut it by 10 %; the modes are the discrete actor's (re-simulating its weights gives them)."""
     problem = from_model(SwitchedSensor(N=8, dt=0.5))
-    options = H.preset("descent", **SMALL, max_cycles=4, tol=0.0)
-    result = H.hybrid_adp(problem, options, seed=2)
+    options = preset("descent", **SMALL, max_cycles=4, tol=0.0)
+    result = hybrid_adp(problem, options, seed=2)
     costs = [h.cost for h in result.history]
     assert all(b <= a for a, b in zip(costs, costs[1:]))
     assert costs[-1] < 0.9 * costs[0]
-    learner, _ = H.initialise(problem, options, seed=2)
+    learner, _ = initialise(problem, options, seed=2)
     again = learner.simulate(result.weights)
     np.testing.assert_array_equal(again.modes, result.rollout.modes)
     assert again.cost == pytest.approx(result.rollout.cost, rel=1e-12)
@@ -106,8 +106,8 @@ def test_bad_descent_options_raise_input_error():
     from sensorplan.models.errors import InputError
 
     with pytest.raises(InputError, match="cycle"):
-        H.ADPOptions(cycle="newton")
+        ADPOptions(cycle="newton")
     with pytest.raises(InputError, match="n_rollouts"):
-        H.ADPOptions(cycle="descent", n_rollouts=2)
+        ADPOptions(cycle="descent", n_rollouts=2)
     with pytest.raises(InputError, match="init_control"):
-        H.initialise(from_model(SwitchedSensor(N=4)), H.ADPOptions(init="constant", init_control=(2.0, 0.0)), 0)
+        initialise(from_model(SwitchedSensor(N=4)), ADPOptions(init="constant", init_control=(2.0, 0.0)), 0)

@@ -1,7 +1,7 @@
 """Hybrid adaptive dynamic programming for switched systems (Section 6.2, Appendix B).
 
 Networks (as CasADi functions of state, time index and weights, see
-:mod:`sensorplan.solvers.adp_functions`): a critic ``NN_lambda^xi`` per mode
+:mod:`sensorplan.solvers.switched.adp.functions`): a critic ``NN_lambda^xi`` per mode
 approximating the costate ``lambda = dV/dx`` (6.6), an actor ``NN_c^nu`` per
 mode for the continuous control, and a discrete actor ``NN_a`` for the mode.
 
@@ -39,8 +39,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorplan.models.errors import InputError, SolverError
-from sensorplan.solvers import adp_functions as fns
-from sensorplan.solvers.adp_problem import SwitchedProblem, from_switched_lq
+from sensorplan.solvers.switched.adp.functions import (
+    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function, dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function, regression_function, terminal_gradient)
+from sensorplan.solvers.switched.adp.problem import SwitchedProblem, from_switched_lq
 
 INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
 CRITIC_TARGETS = ("bootstrap", "backward")
@@ -67,7 +68,7 @@ class ADPOptions:
         Hidden widths (tanh) of ``NN_lambda``, ``NN_c`` and ``NN_a``.
     eta, epsilon : float
         Critic and actor learning rates (relative to the fixed scalings of
-        :class:`sensorplan.solvers.adp_functions.Scales`).
+        :class:`sensorplan.solvers.switched.adp.functions.Scales`).
     T, M : int
         Critic and actor iterations per cycle.
     max_cycles : int
@@ -103,7 +104,7 @@ class ADPOptions:
         JIT-compile the critic and actor updates (C compiler; faster cycles, slower start).
     cycle : {"appendix-b", "descent"}
         ``"appendix-b"``: the cycle of Appendix B (``T`` critic and ``M`` actor iterations);
-        ``"descent"``: :class:`sensorplan.solvers.adp_descent.DescentCycle`, the same networks
+        ``"descent"``: :class:`sensorplan.solvers.switched.adp.descent.DescentCycle`, the same networks
         fitted by Levenberg-Marquardt, quasi-Newton steps on the (6.13) gradients, accepted
         only if the simulated cost (6.17) decreases (Lemma 3); ``T``, ``M``, ``eta``,
         ``epsilon``, ``critic_target``, ``optimiser`` and ``critic_weighting`` are then unused.
@@ -115,7 +116,7 @@ class ADPOptions:
     anchor : {"none", "origin", "auto"}
         ``"origin"``: critic and actor networks output exactly 0 at ``x = 0`` (their value at
         ``(0, k)`` is subtracted); ``"auto"``: so when the origin is an equilibrium of every mode
-        with zero cost gradients (:func:`sensorplan.solvers.adp_functions.origin_is_equilibrium`).
+        with zero cost gradients (:func:`sensorplan.solvers.switched.adp.functions.origin_is_equilibrium`).
     """
 
     critic_hidden: tuple = (30, 30)
@@ -170,7 +171,7 @@ class ADPOptions:
 #: Appendix B as printed (bootstrapped DHP target recomputed every iteration, plain gradient steps,
 #: absolute critic loss, plain networks). ``"backward-adam"``: the earlier variant (exact (6.23) target,
 #: Adam, critic rate 1e-2, ``M = 400``, absolute loss, plain networks). ``"descent"``: the descent cycle
-#: of :mod:`sensorplan.solvers.adp_descent` (the one that converges on the nonlinear switched sensor).
+#: of :mod:`sensorplan.solvers.switched.adp.descent` (the one that converges on the nonlinear switched sensor).
 PRESETS = {
     "default": {},
     "dissertation": {"critic_target": "bootstrap", "optimiser": "gd", "critic_weighting": "absolute",
@@ -244,21 +245,21 @@ class ADPResult:
 class HybridADP:
     """The learner: networks, their CasADi update functions and the cycle of Appendix B."""
 
-    def __init__(self, problem: SwitchedProblem, options: ADPOptions, scales: fns.Scales, seed: int = 0):
+    def __init__(self, problem: SwitchedProblem, options: ADPOptions, scales: Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
-        self.anchored = options.anchor == "origin" or (options.anchor == "auto" and fns.origin_is_equilibrium(problem))
-        self.nets = fns.network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
+        self.anchored = options.anchor == "origin" or (options.anchor == "auto" and origin_is_equilibrium(problem))
+        self.nets = network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
                                           options.mode_hidden, self.anchored)
         N, R = problem.N, options.n_rollouts
         S = N * R
-        self.dhp_terms = fns.dhp_terms_function(problem, self.nets).map(S, "serial")
-        self.critic_targets = fns.critic_target_function(problem, self.nets, S)
-        self.critic_gradient = fns.critic_gradient_function(problem, self.nets, scales, S, options.jit)
-        self.actor_gradient = fns.actor_gradient_function(problem, self.nets, scales, S, options.jit)
-        self.terminal_gradient = fns.terminal_gradient(problem)
-        self.hamiltonian = fns.hamiltonian_function(problem, self.nets)
-        self.policy_step = fns.policy_step_function(problem, self.nets)
-        self.classifier = fns.classifier_function(self.nets, problem.n_states, problem.n_modes, N)
+        self.dhp_terms = dhp_terms_function(problem, self.nets).map(S, "serial")
+        self.critic_targets = critic_target_function(problem, self.nets, S)
+        self.critic_gradient = critic_gradient_function(problem, self.nets, scales, S, options.jit)
+        self.actor_gradient = actor_gradient_function(problem, self.nets, scales, S, options.jit)
+        self.terminal_gradient = terminal_gradient(problem)
+        self.hamiltonian = hamiltonian_function(problem, self.nets)
+        self.policy_step = policy_step_function(problem, self.nets)
+        self.classifier = classifier_function(self.nets, problem.n_states, problem.n_modes, N)
         self.k = np.arange(N, dtype=float).reshape(1, N)
         self.last = (np.arange(N) == N - 1).astype(float).reshape(1, N)
         self.k_all, self.last_all = np.tile(self.k, R), np.tile(self.last, R)
@@ -460,7 +461,7 @@ def initial_policy(lq, init: str):
     return gains
 
 
-def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> fns.Scales:
+def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> Scales:
     """Fixed scalings from the problem's functions at the initialisation samples (see Scales)."""
     import casadi as ca
 
@@ -487,10 +488,10 @@ def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> fns.Scales:
             u0 = np.zeros(m) if gains is None else -gains[nu] @ s
             curv.append(np.linalg.eigvalsh(np.asarray(h_fun(s, u0))).max())
     curvature = float(max(np.mean(curv), 1e-9))
-    return fns.Scales(x_scale, lambda_scale, u_scale, curvature)
+    return Scales(x_scale, lambda_scale, u_scale, curvature)
 
 
-def _output_bias(problem: SwitchedProblem, scales: fns.Scales, control) -> np.ndarray:
+def _output_bias(problem: SwitchedProblem, scales: Scales, control) -> np.ndarray:
     """The actors' output-layer bias (m,) that makes a zero-output-weight actor return ``control``."""
     u = np.asarray(control, dtype=float)
     if u.shape != (problem.n_controls,):
@@ -534,7 +535,7 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
                 nets.mode_net.initial_weights(rng))
     XS, KS = samples.T, times.reshape(1, S)
     if gains is not None:
-        fit = fns.regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], problem.n_controls,
+        fit = regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], problem.n_controls,
                                       learner.scales.u_scale, S)
         for nu in range(E):
             target = -(gains[nu] @ XS)
@@ -542,7 +543,7 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     x = ca.SX.sym("x", n)
     phi_x = ca.Function("phi_x", [x], [ca.gradient(problem.terminal(x), x)]).map(S)
     lam_target = np.asarray(phi_x(XS))
-    fit = fns.regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
+    fit = regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
@@ -582,7 +583,7 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     status = "max_cycles"
     step = learner.cycle
     if options.cycle == "descent":
-        from sensorplan.solvers.adp_descent import DescentCycle
+        from sensorplan.solvers.switched.adp.descent import DescentCycle
 
         step = DescentCycle(learner, options.descent_step)
     for cycle in range(1, options.max_cycles + 1):

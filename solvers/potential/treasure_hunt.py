@@ -18,7 +18,7 @@ Team and targets. Targets are assigned to the robot whose start is nearest (the 
 mentions "assigned targets"): a robot is attracted only by its own unclassified targets,
 but any robot whose FOV meets an unclassified target measures it (switched off for all).
 IP and PF simulate the three robots together, each seeing the others as moving obstacles
-(4.15) (:func:`~sensorplan.solvers.ip_controller.simulate_team`), in chunks of ``chunk`` s.
+(4.15) (:func:`~sensorplan.solvers.potential.controller.simulate_team`), in chunks of ``chunk`` s.
 After a chunk an IP robot that is trapped (less than ``trap_tolerance`` m of progress in
 4 s, far mode) escapes with the information roadmap, at most ``max_escapes`` times; during an
 escape the other robots wait in place and repel the escaping robot's local planner and
@@ -35,11 +35,11 @@ from sensorplan.models import geometry as geo
 from sensorplan.models import sensors
 from sensorplan.models.errors import InputError
 from sensorplan.models.potential import PotentialParameters
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers import roadmap as rm
-from sensorplan.solvers.cell_decomposition import run_cell_decomposition
-from sensorplan.solvers.ird import run_ird
-from sensorplan.solvers.rrit import run_rrit
+from sensorplan.solvers.potential.controller import closed_loop_for, goals_from, simulate_team
+from sensorplan.solvers.potential.roadmap import build_roadmap, is_trapped, sampling_grid
+from sensorplan.solvers.potential.baselines.cell_decomposition import run_cell_decomposition
+from sensorplan.solvers.potential.baselines.ird import run_ird
+from sensorplan.solvers.potential.baselines.rrit import run_rrit
 
 METHODS = ("IP", "RRT", "PF", "IRD", "CD")
 N_ROBOTS = 3
@@ -119,7 +119,7 @@ def run_potential_team(scenario: Scenario, horizon: float, kind: str, rng: np.ra
     Returns ``(measured {target: time}, states [(n_r, 4)] per robot, escapes)``.
     """
     ws = scenario.workspace
-    loop = ip.closed_loop_for(ws, n_robots=N_ROBOTS, kind=kind, params=params)
+    loop = closed_loop_for(ws, n_robots=N_ROBOTS, kind=kind, params=params)
     unclassified = np.ones(len(ws.targets))
     chis = [s.copy() for s in scenario.starts]
     clock = np.zeros(N_ROBOTS)
@@ -132,7 +132,7 @@ def run_potential_team(scenario: Scenario, horizon: float, kind: str, rng: np.ra
     while running := [r for r in range(N_ROBOTS) if pending(r)]:
         span = min(chunk, min(horizon - clock[r] for r in running))
         assigned = [scenario.assigned[r] if r in running else [] for r in range(N_ROBOTS)]
-        trajectories = ip.simulate_team(loop, ws, chis, t_final=span, active=unclassified, assigned=assigned)
+        trajectories = simulate_team(loop, ws, chis, t_final=span, active=unclassified, assigned=assigned)
         for r, tr in enumerate(trajectories):
             for i, ti in tr.measured.items():
                 measured.setdefault(i, clock[r] + ti)
@@ -143,15 +143,15 @@ def run_potential_team(scenario: Scenario, horizon: float, kind: str, rng: np.ra
             chis[r] = tr.chi[-1].copy()
             clock[r] += span
             if (kind == "information" and escapes < max_escapes and pending(r)
-                    and rm.is_trapped(tr, tolerance=trap_tolerance)):
+                    and is_trapped(tr, tolerance=trap_tolerance)):
                 escapes += 1
                 mask = np.zeros(len(ws.targets))
                 mask[scenario.assigned[r]] = unclassified[scenario.assigned[r]]
-                xi, _ = ip.goals_from(ws, loop.robot, chis[r][:2])
+                xi, _ = goals_from(ws, loop.robot, chis[r][:2])
                 others = np.array([chis[j][:2] for j in range(N_ROBOTS) if j != r])
-                grid = rm.sampling_grid(ws, chis[r], 12.0, xi, active=mask, params=loop.params, resolution=0.5,
+                grid = sampling_grid(ws, chis[r], 12.0, xi, active=mask, params=loop.params, resolution=0.5,
                                         others=others)
-                roadmap = rm.build_roadmap(ws, chis[r], grid, rng, n_milestones=12, others=others)
+                roadmap = build_roadmap(ws, chis[r], grid, rng, n_milestones=12, others=others)
                 path = roadmap.escape_path()
                 for a, b in zip(path[:-1], path[1:]):
                     leg = roadmap.edges.get((a, b)) or roadmap.edges[(b, a)]

@@ -19,9 +19,7 @@ import numpy as np
 from sensorplan.models.errors import SolverError
 from sensorplan.models.geometry import Workspace
 from sensorplan.ocp.unicycle import solve_min_time
-from sensorplan.solvers import ip_controller as ip
-
-
+from sensorplan.solvers.potential.controller import ClosedLoop, goals_from, simulate
 @dataclass(frozen=True)
 class Comparison:
     ip_time: float
@@ -38,11 +36,11 @@ class Comparison:
         return self.ip_length / self.ocp_length
 
 
-def compare_with_ocp(loop: ip.ClosedLoop, workspace: Workspace, chi0, t_final: float = 60.0,
+def compare_with_ocp(loop: ClosedLoop, workspace: Workspace, chi0, t_final: float = 60.0,
                      heading_tol: float = 0.05, N: int = 40) -> Comparison:
     """IP time and path length to the goal pose vs the minimum-time OCP (single target)."""
-    xi, beta = ip.goals_from(workspace, loop.robot, chi0[:2])
-    tr = ip.simulate(loop, workspace, chi0, t_final=t_final, xi=xi, beta=beta, measure=False)
+    xi, beta = goals_from(workspace, loop.robot, chi0[:2])
+    tr = simulate(loop, workspace, chi0, t_final=t_final, xi=xi, beta=beta, measure=False)
     err = np.abs(np.angle(np.exp(1j * (beta[0] - tr.chi[:, 2]))))
     done = np.flatnonzero((tr.mode > 0) & (err <= heading_tol))
     if done.size == 0:

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from sensorplan.models.switched_nonlinear import SwitchedSensor
-from sensorplan.solvers.adp_problem import from_model
-from sensorplan.solvers.switched_reference import enumerate_modes, minlp
+from sensorplan.solvers.switched.adp.problem import from_model
+from sensorplan.solvers.switched.sensor_reference import enumerate_modes, minlp
 
 
 def test_bonmin_matches_exhaustive_enumeration_on_a_short_horizon():
@@ -20,7 +20,7 @@ def test_bonmin_matches_exhaustive_enumeration_on_a_short_horizon():
 
 @pytest.mark.parametrize("variant", ["default", "dissertation"])
 def test_study_run_is_pure_and_reports_gaps(variant):
-    pytest.importorskip("sensorplan.solvers.switched_lqr")
+    pytest.importorskip("sensorplan.solvers.switched.exact")
     from sensorplan.studies.catalog.hybrid_adp import STUDY
 
     point = {"horizon": 20, "variant": variant, "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2}
@@ -36,7 +36,7 @@ def test_cli_adp_method_adds_cycles_and_history():
     import subprocess
     import sys
 
-    pytest.importorskip("sensorplan.solvers.switched_lqr")
+    pytest.importorskip("sensorplan.solvers.switched.exact")
     out = subprocess.run([sys.executable, "-m", "sensorplan.studies.cli", "solve", "switched-lq", "--method", "adp",
                           "--horizon", "8", "--seed", "1", "--json"], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr

@@ -4,9 +4,9 @@ import pytest
 
 from sensorplan.models.switched import chapter6_example
 from sensorplan.models.switched_nonlinear import SwitchedSensor
-from sensorplan.solvers.adp_problem import from_model
-from sensorplan.solvers.hybrid_adp import ADPOptions, hybrid_adp, solve_switched_lq_adp
-from sensorplan.solvers.switched_reference import minlp
+from sensorplan.solvers.switched.adp.problem import from_model
+from sensorplan.solvers.switched.adp.hybrid import ADPOptions, hybrid_adp, solve_switched_lq_adp
+from sensorplan.solvers.switched.sensor_reference import minlp
 
 
 def _instants(modes):
@@ -34,7 +34,7 @@ def _ten_seed_table(options, exact):
 def test_default_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
     """The issue's line with the defaults (settings of 6.3; docs/deviations.md). Measured 2026-12-12:
     10/10 seeds, within 1 % from cycle 3, gaps at cycle 10 <= 0.06 %, instants within 2 steps of (19, 34, 96)."""
-    switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
+    switched_lqr = pytest.importorskip("sensorplan.solvers.switched.exact")
     exact = switched_lqr.solve_exact(chapter6_example())
     rows = _ten_seed_table(ADPOptions(max_cycles=10, tol=0.0, jit=True), exact)
     assert sum(ok for *_, ok in rows) >= 8
@@ -44,8 +44,8 @@ def test_default_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="Appendix B as printed: gaps ~11% (docs/deviations.md)")
 def test_printed_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
-    switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
-    from sensorplan.solvers.hybrid_adp import preset
+    switched_lqr = pytest.importorskip("sensorplan.solvers.switched.exact")
+    from sensorplan.solvers.switched.adp.hybrid import preset
 
     exact = switched_lqr.solve_exact(chapter6_example())
     rows = _ten_seed_table(preset("dissertation", max_cycles=10, tol=0.0, jit=True), exact)
@@ -65,8 +65,8 @@ def test_appendix_b_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear
 def test_backward_adam_variant_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
     """The earlier variant (absolute loss, plain networks). Measured 2026-12-12: 10/10 seeds within 1% from
     cycle 2; switching instants within 2 steps for 4/10."""
-    switched_lqr = pytest.importorskip("sensorplan.solvers.switched_lqr")
-    from sensorplan.solvers.hybrid_adp import preset
+    switched_lqr = pytest.importorskip("sensorplan.solvers.switched.exact")
+    from sensorplan.solvers.switched.adp.hybrid import preset
 
     lq = chapter6_example()
     exact = switched_lqr.solve_exact(lq)
@@ -81,7 +81,7 @@ def test_backward_adam_variant_within_one_percent_in_ten_cycles_for_8_of_10_seed
 def test_descent_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_problem():
     """The descent cycle (solvers/adp_descent.py), seeds 0-2, 40 cycles: the cost never increases and ends
     within 2% of bonmin's (= exhaustive multiple shooting's) 2.145682."""
-    from sensorplan.solvers.hybrid_adp import preset
+    from sensorplan.solvers.switched.adp.hybrid import preset
 
     model = SwitchedSensor()
     reference = minlp(model)

@@ -21,7 +21,7 @@ this cycle makes that promise operational and fast:
 3. **actors**: the control sequence moves along ``d = -B g`` (clipped to the bounds),
    with ``B`` the BFGS inverse-Hessian estimate built from the gradients of successive
    cycles (reset when the mode sequence changes; ``B = alpha / h`` initially, ``h`` the
-   curvature of :class:`~sensorplan.solvers.adp_functions.Scales`); each ``NN_c^nu`` is
+   curvature of :class:`~sensorplan.solvers.switched.adp.functions.Scales`); each ``NN_c^nu`` is
    fitted by Levenberg-Marquardt to the new controls at the new states where ``nu``
    is used, and to the one-step targets ``u - alpha g / h`` at the other visited states;
 4. **discrete actor**: ``NN_a`` is refitted to the Hamiltonian minimisers (6.11)-(6.12)
@@ -58,9 +58,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from sensorplan.solvers import adp_functions as fns
+from sensorplan.solvers.switched.adp.functions import (
 
-
+    NetworkFunctions, _control_gradient_function, _next_costate)
 def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, output_scale, S: int) -> ca.Function:
     """``(w, X (n, S), K (1, S)) -> Y (p, S), J' (n_weights, S p)``: scaled outputs and their weight Jacobians
     (column ``s p + i`` of ``J'`` is the gradient of output ``i`` at sample ``s``)."""
@@ -101,7 +101,7 @@ def levenberg_marquardt(jac_fn: ca.Function, w: np.ndarray, X: np.ndarray, K: np
     return w, float(np.sqrt(np.mean(r ** 2)))
 
 
-def control_gradient_function(problem, nets: fns.NetworkFunctions) -> ca.Function:
+def control_gradient_function(problem, nets: NetworkFunctions) -> ca.Function:
     """``(x, k, W_c, W_lambda, last) -> U (m, E), G (m, E)``: each actor's control at ``x`` and the
     bracket of (6.13) ``L_u + f_u' lambda^nu(f_nu(x, u), k+1)`` (or ``dphi/dx`` at ``k+1 = N``, (6.8))."""
     n, E = problem.n_states, problem.n_modes
@@ -111,9 +111,9 @@ def control_gradient_function(problem, nets: fns.NetworkFunctions) -> ca.Functio
     U, G = [], []
     for nu in range(E):
         u = nets.actor(x, k, Wc[:, nu])
-        lam = fns._next_costate(problem, nets, problem.dynamics[nu](x, u), k + 1, Wl[:, nu], last)
+        lam = _next_costate(problem, nets, problem.dynamics[nu](x, u), k + 1, Wl[:, nu], last)
         U.append(u)
-        G.append(fns._control_gradient_function(problem, nu)(x, u, lam))
+        G.append(_control_gradient_function(problem, nu)(x, u, lam))
     return ca.Function("control_gradient", [x, k, Wc, Wl, last], [ca.horzcat(*U), ca.horzcat(*G)]).expand()
 
 
@@ -133,7 +133,7 @@ class DescentCycle:
 
     Parameters
     ----------
-    learner : sensorplan.solvers.hybrid_adp.HybridADP
+    learner : sensorplan.solvers.switched.adp.hybrid.HybridADP
     step : float
         ``alpha``: the first step and the off-mode steps are ``-alpha g / h`` (1 is a Newton
         step for the curvature ``h``).

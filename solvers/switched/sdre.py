@@ -13,7 +13,7 @@ Here it is solved by forward-backward sweeps: the backward sweep (6.19)-(6.20)
 uses the states of the previous forward pass; the forward pass simulates the
 resulting time-varying LQR from ``x0``. The sweeps stop at a fixed point (the
 mode sequence repeats) or when the sequence cycles, returning the best
-iterate. Unlike the exact switched LQR (:mod:`sensorplan.solvers.switched_lqr`),
+iterate. Unlike the exact switched LQR (:mod:`sensorplan.solvers.switched.exact`),
 one matrix per step cannot represent the min-of-quadratics value function, so
 the result is only a local (fixed-point) solution; see docs/deviations.md.
 """
@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from sensorplan.models.switched import SwitchedLQ, SwitchedTrajectory, trajectory
-from sensorplan.solvers.switched_lqr import fixed_sequence_lq, riccati_step
+from sensorplan.solvers.switched.exact import fixed_sequence_lq, riccati_step
 
 
 def _backward_sweep(problem: SwitchedLQ, x_guess: np.ndarray) -> np.ndarray:

@@ -26,8 +26,8 @@ import numpy as np
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Workspace
-from sensorplan.solvers import ip_controller as ip
-from sensorplan.solvers.roadmap import SamplingGrid, absorbing_chain, sampling_grid
+from sensorplan.solvers.potential.controller import ClosedLoop, goals_from, simulate
+from sensorplan.solvers.potential.roadmap import SamplingGrid, absorbing_chain, sampling_grid
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ class Convergence:
     settled: bool
 
 
-def converge(loop: ip.ClosedLoop, workspace: Workspace, q, settling: Settling = Settling()) -> Convergence:
+def converge(loop: ClosedLoop, workspace: Workspace, q, settling: Settling = Settling()) -> Convergence:
     """Run the IP controller from the milestone ``q = [x, y, theta]`` at rest until it measures
     a target, settles, or ``settling.t_max`` s have passed.
 
@@ -65,13 +65,13 @@ def converge(loop: ip.ClosedLoop, workspace: Workspace, q, settling: Settling = 
     ``Q`` and the partition of (4.37) is by where the closed loop converges from it.
     """
     q = np.asarray(q, float)
-    xi, beta = ip.goals_from(workspace, loop.robot, q[:2])
+    xi, beta = goals_from(workspace, loop.robot, q[:2])
     chi = np.r_[q[:3], 0.0]
     elapsed = 0.0
     dt = 0.05  # the 20 Hz loop of 5.1
     steps = int(round(settling.window / dt))
     while True:
-        tr = ip.simulate(loop, workspace, chi, t_final=settling.chunk, dt=dt, xi=xi, beta=beta,
+        tr = simulate(loop, workspace, chi, t_final=settling.chunk, dt=dt, xi=xi, beta=beta,
                          stop_when_measured=True)
         elapsed += settling.chunk
         if tr.measured:
@@ -104,10 +104,10 @@ class LocalMinima:
         return len(self.states) - 1
 
 
-def milestone_pdf(loop: ip.ClosedLoop, workspace: Workspace, chi, half_width: float) -> SamplingGrid:
+def milestone_pdf(loop: ClosedLoop, workspace: Workspace, chi, half_width: float) -> SamplingGrid:
     """``f_q`` (4.29) on ``Q = chi[:2] +- half_width`` with the goals seen from ``chi``: the
     density the trapped robot samples from (the same call as :func:`roadmap.escape`)."""
-    xi, _ = ip.goals_from(workspace, loop.robot, np.asarray(chi)[:2])
+    xi, _ = goals_from(workspace, loop.robot, np.asarray(chi)[:2])
     return sampling_grid(workspace, chi, half_width, xi, params=loop.params)
 
 
@@ -179,7 +179,7 @@ class ChainEstimate:
                    np.array(d["unsettled"], int))
 
 
-def estimate_chain(loop: ip.ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
+def estimate_chain(loop: ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
                    samples_per_row: int, half_width: float = 12.0, settling: Settling = Settling(),
                    max_minima: int = 6) -> ChainEstimate:
     """Estimate ``[A B]`` of (4.40) row by row: ``samples_per_row`` milestones from ``f_q``
@@ -227,7 +227,7 @@ class Escape:
     visited: tuple
 
 
-def draws_until_target(loop: ip.ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
+def draws_until_target(loop: ClosedLoop, workspace: Workspace, trapped_chi, rng: np.random.Generator,
                        half_width: float = 12.0, settling: Settling = Settling(), minima=None,
                        max_draws: int = 200, pdf=None) -> Escape:
     """Simulate the chain with the real closed loop: draw a milestone from ``f_q`` around the

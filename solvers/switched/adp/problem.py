@@ -4,7 +4,7 @@ Per mode ``nu = 1..E``: discrete dynamics ``x(k+1) = f_nu(x(k), u(k))`` and a
 Lagrangian ``L_nu(x, u)``; a terminal cost ``phi(x(N))``; the initial state and
 the horizon. The learner only *evaluates* these CasADi functions and their AD
 derivatives at states it has visited by simulation (see
-:mod:`sensorplan.solvers.hybrid_adp`).
+:mod:`sensorplan.solvers.switched.adp.hybrid`).
 """
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ import numpy as np
 from shapely import LineString
 
 from sensorplan.models.geometry import Workspace
-from sensorplan.solvers.waypoint_legs import WaypointRobot
+from sensorplan.solvers.potential.baselines.waypoint_legs import WaypointRobot
 
 
 @dataclass(frozen=True)

@@ -6,10 +6,11 @@ import pytest
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import chapter6_example
 from sensorplan.models.switched_nonlinear import SwitchedSensor
-from sensorplan.solvers import adp_functions as fns
-from sensorplan.solvers import hybrid_adp as H
-from sensorplan.solvers.adp_problem import from_model, from_switched_lq
-from sensorplan.solvers.networks import MLP
+from sensorplan.solvers.switched.adp.functions import dhp_terms_function, origin_is_equilibrium
+from sensorplan.solvers.switched.adp.hybrid import (
+    ADPOptions, HybridADP, hybrid_adp, initialise, preset, solve_switched_lq_adp)
+from sensorplan.solvers.switched.adp.problem import from_model, from_switched_lq
+from sensorplan.solvers.switched.adp.networks import MLP
 
 SMALL = dict(critic_hidden=(8, 8), actor_hidden=(6, 6), mode_hidden=(6,), T=60, M=30, n_init_samples=60,
              init_iterations=150, classifier_iterations=100)
@@ -40,7 +41,7 @@ def test_mlp_derivatives_match_finite_differences():
 @pytest.fixture(scope="module")
 def lq_learner():
     lq = chapter6_example(N=20)
-    learner, w = H.initialise(from_switched_lq(lq), H.ADPOptions(**SMALL), seed=3, lq=lq)
+    learner, w = initialise(from_switched_lq(lq), ADPOptions(**SMALL), seed=3, lq=lq)
     return lq, learner, w
 
 
@@ -69,7 +70,7 @@ def test_dhp_terms_are_total_derivatives(lq_learner):
     lq, learner, w = lq_learner
     p = learner.problem
     x0, k0 = np.array([0.3, -0.2]), 4.0
-    f_single = fns.dhp_terms_function(p, learner.nets)
+    f_single = dhp_terms_function(p, learner.nets)
     b, A = (np.asarray(v) for v in f_single(x0, k0, w.actor))
     for nu in range(2):
         L = lambda x: p.stage[nu](x, learner.nets.actor(x, k0, w.actor[:, nu]))
@@ -105,9 +106,9 @@ def test_small_actor_step_does_not_increase_cost(lq_learner):
     lq, learner, w0 = lq_learner
     w = w0.copy()
     roll = learner.simulate(w)
-    options = H.ADPOptions(**{**SMALL, "critic_target": "backward", "optimiser": "adam", "eta": 1e-2,
+    options = ADPOptions(**{**SMALL, "critic_target": "backward", "optimiser": "adam", "eta": 1e-2,
                               "T": 300, "epsilon": 1e-4, "M": 5})
-    learner_small = H.HybridADP(learner.problem, options, learner.scales)
+    learner_small = HybridADP(learner.problem, options, learner.scales)
     learner_small.adapt_critic(w, [roll])
     learner_small.adapt_actors(w, [roll])
     after = learner_small.simulate(w)
@@ -117,9 +118,9 @@ def test_small_actor_step_does_not_increase_cost(lq_learner):
 
 def test_identical_seeds_give_identical_results():
     lq = chapter6_example(N=15)
-    options = H.ADPOptions(**{**SMALL, "max_cycles": 2, "T": 20, "M": 10})
-    a = H.solve_switched_lq_adp(lq, options, seed=7)
-    b = H.solve_switched_lq_adp(lq, options, seed=7)
+    options = ADPOptions(**{**SMALL, "max_cycles": 2, "T": 20, "M": 10})
+    a = solve_switched_lq_adp(lq, options, seed=7)
+    b = solve_switched_lq_adp(lq, options, seed=7)
     assert [h.as_dict() for h in a.history] == [h.as_dict() for h in b.history]
     np.testing.assert_array_equal(a.rollout.u, b.rollout.u)
 
@@ -128,15 +129,15 @@ def test_anchored_networks_vanish_at_the_origin_of_a_regulator(lq_learner):
     """The chapter-6 problem is a regulator, so by default critic and actors output exactly 0 at x = 0;
     the nonlinear sensor problem is not, and its networks stay plain."""
     _, learner, w = lq_learner
-    assert fns.origin_is_equilibrium(learner.problem)
-    assert not fns.origin_is_equilibrium(from_model(SwitchedSensor(N=5)))
+    assert origin_is_equilibrium(learner.problem)
+    assert not origin_is_equilibrium(from_model(SwitchedSensor(N=5)))
     rng = np.random.default_rng(4)
     for k in (0.0, 7.0, 19.0):
         wl, wc = learner.nets.critic_net.initial_weights(rng), learner.nets.actor_net.initial_weights(rng)
         np.testing.assert_array_equal(np.asarray(learner.nets.critic(np.zeros(2), k, wl)).ravel(), 0.0)
         np.testing.assert_array_equal(np.asarray(learner.nets.actor(np.zeros(2), k, wc)).ravel(), 0.0)
         assert np.abs(np.asarray(learner.nets.critic(np.array([0.1, -0.2]), k, wl))).max() > 0
-    plain = H.HybridADP(learner.problem, H.ADPOptions(**SMALL, anchor="none"), learner.scales)
+    plain = HybridADP(learner.problem, ADPOptions(**SMALL, anchor="none"), learner.scales)
     assert np.abs(np.asarray(plain.nets.critic(np.zeros(2), 3.0, w.critic[:, 0]))).max() > 0
 
 
@@ -148,33 +149,33 @@ def test_relative_critic_weights_normalise_the_costate_errors(lq_learner):
     assert weights.mean() == pytest.approx(1.0)
     np.testing.assert_allclose(weights[:3] / weights[0], [1.0, 1e2, 1e4])
     assert weights[3] == pytest.approx(weights[0] * 1e6)  # floor: 1e-3 of the largest
-    absolute = H.HybridADP(learner.problem, H.ADPOptions(**SMALL, critic_weighting="absolute"), learner.scales)
+    absolute = HybridADP(learner.problem, ADPOptions(**SMALL, critic_weighting="absolute"), learner.scales)
     np.testing.assert_array_equal(absolute.sample_weights(targets), np.ones((1, 4)))
 
 
 def test_dissertation_preset_is_appendix_b_as_printed():
-    printed = H.preset("dissertation")
+    printed = preset("dissertation")
     assert (printed.critic_target, printed.optimiser, printed.critic_weighting, printed.anchor) == (
         "bootstrap", "gd", "absolute", "none")
-    defaults = H.ADPOptions()
+    defaults = ADPOptions()
     for options in (printed, defaults):  # the settings stated in Section 6.3
         assert (options.critic_hidden, options.actor_hidden, options.eta, options.epsilon, options.T,
                 options.M, options.init) == ((30, 30), (10, 10), 5e-2, 5e-2, 400, 100, "6.21")
-    assert H.preset("default") == defaults
+    assert preset("default") == defaults
     with pytest.raises(InputError, match="preset"):
-        H.preset("best")
+        preset("best")
 
 
 def test_bad_options_raise_input_error():
     with pytest.raises(InputError, match="init"):
-        H.ADPOptions(init="random")
+        ADPOptions(init="random")
     with pytest.raises(InputError, match="eta"):
-        H.ADPOptions(eta=0.0)
+        ADPOptions(eta=0.0)
     with pytest.raises(InputError, match="critic_target"):
-        H.ADPOptions(critic_target="td")
+        ADPOptions(critic_target="td")
     with pytest.raises(InputError, match="critic_weighting"):
-        H.ADPOptions(critic_weighting="squared")
+        ADPOptions(critic_weighting="squared")
     with pytest.raises(InputError, match="anchor"):
-        H.ADPOptions(anchor="x0")
+        ADPOptions(anchor="x0")
     with pytest.raises(InputError, match="init"):
-        H.hybrid_adp(from_model(SwitchedSensor(N=5)), H.ADPOptions(init="lqr"))
+        hybrid_adp(from_model(SwitchedSensor(N=5)), ADPOptions(init="lqr"))

@@ -2,7 +2,7 @@
 
 Targets (at most four at a time, fields chosen uniformly) move by (2.6); the
 camera picks one FOV and zoom level per step with a strategy of
-:mod:`sensorplan.solvers.camera_strategies`; each target has an SIR particle
+:mod:`sensorplan.solvers.camera.strategies`; each target has an SIR particle
 filter (4.44)-(4.52) over the fields of the current DP-GP model plus ``GP_0``;
 finished trajectories with measurements are added to the training set and the
 DP-GP model is re-learned by Gibbs sampling every ``update_every`` new
@@ -31,7 +31,7 @@ from sensorplan.models.velocity_fields import (
     measure,
     simulate_trajectory,
 )
-from sensorplan.solvers.camera_strategies import (
+from sensorplan.solvers.camera.strategies import (
     FovChoice,
     check_strategy,
     plan_ekl,
@@ -39,8 +39,8 @@ from sensorplan.solvers.camera_strategies import (
     plan_mi,
     plan_random,
 )
-from sensorplan.solvers.dpgp import DPGPModel, GibbsSettings, TrackData, association_probabilities, fit_dpgp
-from sensorplan.solvers.particle_filter import ParticleSet, initial_particles, predict, update_not_seen, update_seen
+from sensorplan.solvers.camera.dpgp import DPGPModel, GibbsSettings, TrackData, association_probabilities, fit_dpgp
+from sensorplan.solvers.camera.particle_filter import ParticleSet, initial_particles, predict, update_not_seen, update_seen
 
 __all__ = ["MissionSettings", "PRIORS", "prior_tracks", "rms_velocity_error", "run_mission", "INTEREST_POINTS"]
 

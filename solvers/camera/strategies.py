@@ -14,8 +14,8 @@ import numpy as np
 from sensorplan.models.errors import InputError
 from sensorplan.models.expected_kl import KLPrecomputation
 from sensorplan.models.velocity_fields import WORKSPACE, ZoomLevel
-from sensorplan.solvers.coverage import best_zoom_rectangle
-from sensorplan.solvers.particle_filter import ParticleSet, particle_information
+from sensorplan.solvers.camera.coverage import best_zoom_rectangle
+from sensorplan.solvers.camera.particle_filter import ParticleSet, particle_information
 
 __all__ = ["FovChoice", "plan_ekl", "plan_mi", "plan_heuristic", "plan_random", "STRATEGIES"]
 

@@ -1,0 +1,280 @@
+"""Optimal coverage search: the max-weight axis-parallel rectangle (4.85)-(4.86).
+
+Given weighted points ``x_jis(k+1^-)`` with weights ``omega_jis(k+1^-) h[x_jis]``
+(4.86), find the lower-left corner of a closed ``lx`` by ``ly`` rectangle (the
+camera FOV at one zoom level) that maximises the total weight of the points it
+covers, i.e. ``J`` of (4.85) summed over the particles *inside* the FOV (the
+print says "not in", NOTES erratum).
+
+Algorithm (the five steps of Sec. 4.5.3, after [5]): sort the candidate left
+edges (the distinct x coordinates), sweep them, and keep, over the candidate
+bottom edges (the distinct y coordinates), the total weight of the currently
+active points in a segment tree with range-add and global-max.  Every point is
+active for one contiguous run of left edges and adds its weight to one
+contiguous run of bottom edges, so the sweep is ``O(n log n)``.
+
+The segment tree is written by hand: no maintained library (numpy, scipy,
+sortedcontainers, ...) offers a range-add / range-max tree.
+"""
+from __future__ import annotations
+
+from array import array
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from sensorplan.models.errors import InputError
+from sensorplan.models.validation import as_array
+
+__all__ = [
+    "max_weight_rectangle",
+    "brute_force_rectangle",
+    "rectangle_weight",
+    "best_zoom_rectangle",
+    "ZoomChoice",
+]
+
+
+class _MaxAddTree:
+    """Range add, global max (with its position) over ``m`` slots, all zero at start.
+
+    Iterative bottom-up tree: ``top[p]`` is the max over ``p``'s subtree of
+    the adds applied at or below ``p``; ``pending[p]`` is the add applied to
+    the whole subtree at ``p``.  Hand-written (see module docstring).
+    """
+
+    def __init__(self, m: int):
+        size = 1
+        while size < m:
+            size *= 2
+        self.size = size
+        self.top = array("d", bytes(16 * size))
+        self.pending = array("d", bytes(8 * size))
+        for leaf in range(size + m, 2 * size):
+            self.top[leaf] = -np.inf
+        for p in range(size - 1, 0, -1):
+            self.top[p] = max(self.top[2 * p], self.top[2 * p + 1])
+
+    def add(self, lo: int, hi: int, value: float) -> None:
+        """Add ``value`` to slots ``lo, ..., hi - 1``."""
+        top, pending, size = self.top, self.pending, self.size
+        lo += size
+        hi += size
+        left, right = lo, hi - 1
+        while lo < hi:
+            if lo & 1:
+                top[lo] += value
+                if lo < size:
+                    pending[lo] += value
+                lo += 1
+            if hi & 1:
+                hi -= 1
+                top[hi] += value
+                if hi < size:
+                    pending[hi] += value
+            lo >>= 1
+            hi >>= 1
+        left >>= 1
+        right >>= 1
+        while left:
+            top[left] = max(top[2 * left], top[2 * left + 1]) + pending[left]
+            if right != left:
+                top[right] = max(top[2 * right], top[2 * right + 1]) + pending[right]
+            left >>= 1
+            right >>= 1
+
+    def max(self) -> float:
+        return self.top[1]
+
+    def argmax(self) -> int:
+        """The first slot holding the maximum."""
+        top, p = self.top, 1
+        while p < self.size:
+            p = 2 * p if top[2 * p] >= top[2 * p + 1] else 2 * p + 1
+        return p - self.size
+
+
+def _check(points, weights, lx, ly):
+    pts = as_array("points", points, shape=(None, 2))
+    w = as_array("weights", weights, shape=(pts.shape[0],))
+    if np.any(w < 0):
+        raise InputError("weights", "must be non-negative (the weights (4.86) omega*h are >= 0)")
+    for name, value in (("lx", lx), ("ly", ly)):
+        if not np.isfinite(value) or value < 0:
+            raise InputError(name, f"must be a finite non-negative length, got {value!r}")
+    return pts, w, float(lx), float(ly)
+
+
+def max_weight_rectangle(points, weights, lx: float, ly: float) -> tuple[float, float, float]:
+    """Closed ``lx`` x ``ly`` axis-parallel rectangle of maximum covered weight (4.85)-(4.86).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Particle positions ``x_jis(k+1^-)`` [m].
+    weights : array_like, shape (n,)
+        Non-negative weights ``omega_jis(k+1^-) h_i[x_jis(k+1^-)]`` (4.86).
+        Negative weights are rejected with :class:`InputError`: with them the
+        optimum need not touch a point and the candidate set below is incomplete.
+    lx, ly : float
+        Rectangle (FOV) width and height [m], >= 0.
+
+    Returns
+    -------
+    x, y : float
+        Lower-left corner of an optimal rectangle ``[x, x+lx] x [y, y+ly]``.
+        Points on the boundary count as covered.  Among ties the smallest
+        ``x`` and then the smallest ``y`` among the corners at positive-weight
+        points is returned; with no positive weight, (0, 0).
+    weight : float
+        Total weight covered, the maximum of ``J`` (4.85).
+
+    Notes
+    -----
+    With non-negative weights some optimal rectangle has its left edge at a
+    point's x and its bottom edge at a point's y (slide it right/up until it
+    touches).  The sweep visits the distinct x's in order; point ``p`` is
+    active while ``x_a <= p_x <= x_a + lx`` and adds its weight to the bottom
+    edges ``y_b`` with ``y_b <= p_y <= y_b + ly``.  Both runs are found with
+    the same floating-point comparisons as :func:`rectangle_weight`, so the
+    result agrees with brute force bit for bit up to summation order.
+    ``O(n log n)`` time, ``O(n)`` memory.
+    """
+    pts, w, lx, ly = _check(points, weights, lx, ly)
+    # Zero-weight points cannot change the optimum's value: drop them (particles
+    # ruled out by an empty measurement are many).
+    pts, w = pts[w > 0], w[w > 0]
+    if pts.shape[0] == 0:
+        return 0.0, 0.0, 0.0
+    xs = np.unique(pts[:, 0])
+    ys = np.unique(pts[:, 1])
+    px, py = pts[:, 0], pts[:, 1]
+    first_left = np.searchsorted(xs + lx, px, side="left")
+    end_left = np.searchsorted(xs, px, side="right")
+    first_bottom = np.searchsorted(ys + ly, py, side="left").tolist()
+    end_bottom = np.searchsorted(ys, py, side="right").tolist()
+
+    order_in = np.argsort(first_left, kind="stable")
+    order_out = np.argsort(end_left, kind="stable")
+    starts = first_left[order_in].tolist()
+    ends = end_left[order_out].tolist()
+    order_in = order_in.tolist()
+    order_out = order_out.tolist()
+    wl = w.tolist()
+
+    tree = _MaxAddTree(len(ys))
+    top, pending, size = tree.top, tree.pending, tree.size
+
+    def add(lo, hi, value):  # tree.add inlined: the sweep's hot loop
+        lo += size
+        hi += size
+        left, right = lo >> 1, (hi - 1) >> 1
+        while lo < hi:
+            if lo & 1:
+                top[lo] += value
+                if lo < size:
+                    pending[lo] += value
+                lo += 1
+            if hi & 1:
+                hi -= 1
+                top[hi] += value
+                if hi < size:
+                    pending[hi] += value
+            lo >>= 1
+            hi >>= 1
+        while left != right:
+            a, b = top[2 * left], top[2 * left + 1]
+            top[left] = (a if a > b else b) + pending[left]
+            a, b = top[2 * right], top[2 * right + 1]
+            top[right] = (a if a > b else b) + pending[right]
+            left >>= 1
+            right >>= 1
+        while left:
+            a, b = top[2 * left], top[2 * left + 1]
+            top[left] = (a if a > b else b) + pending[left]
+            left >>= 1
+
+    best, best_a, best_b = -np.inf, 0, 0
+    i_in = i_out = 0
+    n = len(wl)
+    for a in range(len(xs)):
+        while i_out < n and ends[i_out] <= a:
+            p = order_out[i_out]
+            add(first_bottom[p], end_bottom[p], -wl[p])
+            i_out += 1
+        while i_in < n and starts[i_in] <= a:
+            p = order_in[i_in]
+            add(first_bottom[p], end_bottom[p], wl[p])
+            i_in += 1
+        if top[1] > best:
+            best, best_a, best_b = top[1], a, tree.argmax()
+    x, y = float(xs[best_a]), float(ys[best_b])
+    # Report the weight summed directly, free of the tree's add/subtract round-off.
+    return x, y, rectangle_weight(pts, w, x, y, lx, ly)
+
+
+def rectangle_weight(points, weights, x: float, y: float, lx: float, ly: float) -> float:
+    """Total weight of the points in the closed rectangle ``[x, x+lx] x [y, y+ly]``."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    w = np.asarray(weights, dtype=float)
+    inside = (pts[:, 0] >= x) & (pts[:, 0] <= x + lx) & (pts[:, 1] >= y) & (pts[:, 1] <= y + ly)
+    return float(np.sum(w[inside]))
+
+
+def brute_force_rectangle(points, weights, lx: float, ly: float) -> tuple[float, float, float]:
+    """Reference ``O(n^3)`` search: every (point x, point y) corner, every point summed.
+
+    Same semantics and tie rule as :func:`max_weight_rectangle`; for tests and
+    benchmarks only.
+    """
+    pts, w, lx, ly = _check(points, weights, lx, ly)
+    if pts.shape[0] == 0:
+        return 0.0, 0.0, 0.0
+    xs, ys = np.unique(pts[:, 0]), np.unique(pts[:, 1])
+    px, py = pts[:, 0], pts[:, 1]
+    in_y = (py[None, :] >= ys[:, None]) & (py[None, :] <= ys[:, None] + ly)  # (bottoms, points)
+    best, best_xy = -np.inf, (0.0, 0.0)
+    for x in xs:
+        in_x = (px >= x) & (px <= x + lx)
+        totals = (in_y & in_x[None, :]) @ w
+        b = int(np.argmax(totals))
+        if totals[b] > best:
+            best, best_xy = totals[b], (float(x), float(ys[b]))
+    return best_xy[0], best_xy[1], rectangle_weight(pts, w, *best_xy, lx, ly)
+
+
+@dataclass(frozen=True)
+class ZoomChoice:
+    """Best FOV over the zoom levels: ``level`` (0-based), lower-left ``x, y``, ``weight``."""
+
+    level: int
+    x: float
+    y: float
+    weight: float
+
+
+def best_zoom_rectangle(points, weights_per_level: Sequence, sizes: Sequence[tuple[float, float]]) -> ZoomChoice:
+    """Repeat the rectangle search for every zoom level and keep the best (Sec. 4.5.3).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+    weights_per_level : sequence of array_like, each shape (n,)
+        The weights (4.86) at each zoom level (``h_i`` depends on ``Sigma_v(l)``).
+    sizes : sequence of (lx, ly)
+        FOV size [m] of each zoom level.
+
+    Returns
+    -------
+    ZoomChoice
+        The first level among ties.
+    """
+    if len(weights_per_level) != len(sizes) or len(sizes) == 0:
+        raise InputError("sizes", "need one FOV size per weight vector, at least one level")
+    best = None
+    for level, (weights, (lx, ly)) in enumerate(zip(weights_per_level, sizes)):
+        x, y, value = max_weight_rectangle(points, weights, lx, ly)
+        if best is None or value > best.weight:
+            best = ZoomChoice(level, x, y, value)
+    return best

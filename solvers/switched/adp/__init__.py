@@ -1,0 +1,29 @@
+"""Hybrid approximate dynamic programming (6.3)-(6.14), Appendix B: networks,
+the switched problem the learner sees, the DHP cycle and the descent cycle.
+"""
+from .descent import (
+    fit_jacobian_function, levenberg_marquardt, control_gradient_function,
+    trajectory_terms_function, DescentCycle)
+from .functions import (
+    compiled, Scales, NetworkFunctions, network_functions, origin_is_equilibrium,
+    terminal_gradient, dhp_terms_function, critic_target_function, critic_gradient_function,
+    actor_gradient_function, hamiltonian_function, policy_step_function,
+    regression_function, classifier_function)
+from .hybrid import (
+    ADPOptions, preset, Weights, Rollout, CycleRecord, ADPResult, HybridADP,
+    GradientDescent, Adam, make_optimiser, initial_policy, initialise, hybrid_adp,
+    solve_switched_lq_adp, solve_for_cli)
+from .networks import MLP
+from .problem import SwitchedProblem, from_switched_lq, from_model
+
+__all__ = [
+    'fit_jacobian_function', 'levenberg_marquardt', 'control_gradient_function',
+    'trajectory_terms_function', 'DescentCycle', 'compiled', 'Scales', 'NetworkFunctions',
+    'network_functions', 'origin_is_equilibrium', 'terminal_gradient', 'dhp_terms_function',
+    'critic_target_function', 'critic_gradient_function', 'actor_gradient_function',
+    'hamiltonian_function', 'policy_step_function', 'regression_function',
+    'classifier_function', 'ADPOptions', 'preset', 'Weights', 'Rollout', 'CycleRecord',
+    'ADPResult', 'HybridADP', 'GradientDescent', 'Adam', 'make_optimiser', 'initial_policy',
+    'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'solve_for_cli', 'MLP',
+    'SwitchedProblem', 'from_switched_lq', 'from_model'
+]
