@@ -1,8 +1,13 @@
 """Typed exceptions shared by every layer of the toolkit.
 
 The command line maps them to exit codes: :class:`InputError` -> 2,
-:class:`SolverError` -> 3, :class:`CheckFailed` -> 1.
+:class:`SolverError` -> 3, :class:`CheckFailed` -> 1, :class:`Interrupted` -> 130.
 """
+
+#: Solver statuses that mean "stopped by Ctrl-C" (bonmin, IPOPT, CasADi's own loops):
+#: a stop, never a result to store.
+INTERRUPT_STATUSES = frozenset({"USER_INTERRUPT", "User_Requested_Stop", "user_requested_stop",
+                                "SOLVER_RET_USER_INTERRUPT", "KeyboardInterrupt"})
 
 
 class SensorplanError(Exception):
@@ -38,3 +43,25 @@ class SolverError(SensorplanError, RuntimeError):
 
 class CheckFailed(SensorplanError):
     """A verification check or a strict claim did not hold."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """The user stopped the work (Ctrl-C), possibly inside a native solver.
+
+    A :class:`KeyboardInterrupt`, so ``except Exception`` never turns it into
+    data. ``message`` says what was kept (e.g. how many rows are stored).
+    """
+
+    def __init__(self, message: str = "interrupted"):
+        self.message = message
+        super().__init__(message)
+
+
+class SolverInterrupted(Interrupted):
+    """A solver returned an interrupt status (``USER_INTERRUPT``, ``User_Requested_Stop``):
+    the native code caught Ctrl-C, so its result is not a solution."""
+
+    def __init__(self, solver: str, status: str):
+        self.solver = solver
+        self.status = status
+        super().__init__(f"interrupted: {solver} stopped with status {status!r}")

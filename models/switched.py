@@ -19,6 +19,9 @@ import scipy.linalg
 from sensorplan.models import validation
 from sensorplan.models.errors import InputError
 
+#: Longest horizon accepted: beyond it the switched-Riccati sets and the MIQP outgrow any machine.
+MAX_HORIZON = 10_000
+
 
 @dataclass(frozen=True)
 class SwitchedLQ:
@@ -74,7 +77,7 @@ class SwitchedLQ:
         R_ = tuple(validation.symmetric_psd(f"R[{i + 1}]", r, m, definite=True) for i, r in enumerate(R))
         Pf_ = validation.symmetric_psd("Pf", Pf, n)
         x0_ = validation.as_array("x0", x0, shape=(n,))
-        N_ = validation.positive_int("N", N)
+        N_ = validation.positive_int("N", N, maximum=MAX_HORIZON)
         return cls(A_, tuple(B_), Q_, R_, Pf_, x0_, N_)
 
     @classmethod

@@ -5,6 +5,8 @@ field; inside the toolkit, inputs are trusted.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from sensorplan.models.errors import InputError
@@ -57,19 +59,27 @@ def symmetric_psd(field: str, value, n: int | None = None, definite: bool = Fals
     return 0.5 * (arr + arr.T)
 
 
-def positive_int(field: str, value, minimum: int = 1) -> int:
-    """An integer >= ``minimum``."""
+def positive_int(field: str, value, minimum: int = 1, maximum: int = 2**63 - 1) -> int:
+    """An integer in ``[minimum, maximum]`` (by default, one that fits in int64)."""
+    wanted = f"an integer from {minimum} to {maximum}"
     if isinstance(value, bool):
-        raise InputError(field, f"expected an integer >= {minimum}, got {value!r}")
+        raise InputError(field, f"expected {wanted}, got {value!r}")
+    if isinstance(value, str) and len(value.strip()) > 40:
+        raise InputError(field, f"expected {wanted}, got {len(value.strip())} characters")
     try:
         as_int = int(value)
-    except (TypeError, ValueError):
-        raise InputError(field, f"expected an integer >= {minimum}, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(field, f"expected {wanted}, got {_shown(value)}") from None
     if as_int != value and not (isinstance(value, str) and str(as_int) == value.strip()):
-        raise InputError(field, f"expected an integer >= {minimum}, got {value!r}")
-    if as_int < minimum:
-        raise InputError(field, f"expected an integer >= {minimum}, got {as_int}")
+        raise InputError(field, f"expected {wanted}, got {_shown(value)}")
+    if not minimum <= as_int <= maximum:
+        raise InputError(field, f"expected {wanted}, got {_shown(as_int)}")
     return as_int
+
+
+def _shown(value, width: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def parse_vector(field: str, text: str, length: int | None = None) -> np.ndarray:
@@ -82,3 +92,18 @@ def parse_vector(field: str, text: str, length: int | None = None) -> np.ndarray
     if length is not None and len(values) != length:
         raise InputError(field, f"expected {length} comma-separated numbers, got {len(values)}")
     return as_array(field, values)
+
+
+def path_name(field: str, path) -> str:
+    """A file or folder name the operating system can take (each component <= 255 bytes, the whole
+    <= 4095 bytes); checked before anything touches it, since the OS answers ENAMETOOLONG late."""
+    text = os.fspath(path)
+    if not text or "\0" in text:
+        raise InputError(field, f"{text!r} is not a valid path")
+    encoded = os.fsencode(text)
+    if len(encoded) > 4095:
+        raise InputError(field, f"the path is {len(encoded)} bytes long; the limit is 4095")
+    longest = max((len(os.fsencode(part)) for part in text.replace("\\", "/").split("/")), default=0)
+    if longest > 255:
+        raise InputError(field, f"a path component is {longest} bytes long; the limit is 255")
+    return text

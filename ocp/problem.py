@@ -76,6 +76,7 @@ import casadi as ca
 import numpy as np
 
 from sensorplan.models.errors import InputError, SolverError
+from sensorplan.ocp.interrupts import native_solve, raise_if_interrupted
 from sensorplan.models.integrators import rk4
 from sensorplan.models.validation import positive_int
 from sensorplan.ocp.solution import Solution
@@ -637,7 +638,7 @@ class OCP:
         w0 = self._initial_guess(guess, nlp)
         silence = _native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
         start = time.perf_counter()
-        with silence:
+        with silence, native_solve():
             result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg,
                               **_multipliers(guess, nlp))
         solve_s = time.perf_counter() - start
@@ -645,6 +646,7 @@ class OCP:
         status = stats.get("return_status")
         if not isinstance(status, str):  # fatrop, bonmin report numbers: use CasADi's unified status
             status = str(stats.get("unified_return_status", status))
+        raise_if_interrupted(solver, status)
         success = bool(stats.get("success", False))
         sol = Solution.from_nlp(self, np.asarray(result["x"]).ravel(), p, float(result["f"]),
                                 status=status, success=success, solver=solver,

@@ -17,6 +17,7 @@ import sys
 from importlib import metadata
 
 from sensorplan.models.errors import CheckFailed, InputError, SolverError
+from sensorplan.studies import boundary
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="sensorplan", description="Information-driven sensor path planning and control: "
                      "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).")
     parser.add_argument("--version", action="version", version=f"sensorplan {_version()}")
+    parser.add_argument("--debug", action="store_true",
+                        help="print the full traceback of a failure (accepted anywhere on the line)")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     solve = commands.add_parser("solve", help="solve a reference problem")
@@ -66,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     verify = commands.add_parser("verify", help="check closed forms against CasADi AD and finite differences")
     verify.add_argument("names", nargs="*", metavar="NAME", help="checks to run (default: all)")
     verify.add_argument("--list", action="store_true", help="list the registered checks")
-    verify.add_argument("--seed", type=int, default=0, help="seed of the random test points")
+    verify.add_argument("--seed", type=boundary.seed, default=0, help="seed of the random test points")
     verify.add_argument("--plugin", action="append", default=[], metavar="FILE",
                         help="Python file that registers your own checks with register_check (repeatable); "
                              "with no NAME, only the plugins' checks run")
@@ -123,6 +126,11 @@ def _native_stdout_to_stderr():
 
 
 def main(argv=None) -> int:
+    """Run one command; every failure is one stderr line and an exit code (see :mod:`.boundary`)."""
+    return boundary.guarded(_main, sys.argv[1:] if argv is None else [str(a) for a in argv])
+
+
+def _main(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     as_json = getattr(args, "json", False)
@@ -130,6 +138,7 @@ def main(argv=None) -> int:
     with _native_stdout_to_stderr() as out:
         try:
             result = args.handler(args)
+            boundary.check_solution(args, result)
         except InputError as exc:
             print(f"sensorplan: error: {exc}", file=sys.stderr)
             return 2
@@ -140,7 +149,8 @@ def main(argv=None) -> int:
             result, status = exc.args[0], 1
         with out:
             if result is not None:
-                out.write((json.dumps(result, default=_json_default) if as_json else _format_text(result)) + "\n")
+                out.write((json.dumps(boundary.finite_json(result), default=_json_default, allow_nan=False)
+                           if as_json else _format_text(result)) + "\n")
     return status
 
 

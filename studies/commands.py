@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from sensorplan.models.errors import CheckFailed, InputError
+from sensorplan.studies import boundary
 
 # The engine (numpy, pandas, dask) is imported by the handlers, not here: every
 # `sensorplan` command builds this parser, and most never run a study.
@@ -29,7 +30,7 @@ def add_parsers(commands, add_json) -> None:
     run.add_argument("--set", dest="set_items", action="append", default=[], metavar="KEY=V1,V2,...",
                      help="replace a grid axis (or replicates=N); repeatable")
     run.add_argument("--config", metavar="FILE", help="TOML/YAML/JSON file: grid = {axis = [...]}, replicates, seed")
-    run.add_argument("--replicates", type=int, metavar="N", help="replicates per grid point")
+    run.add_argument("--replicates", type=boundary.replicates, metavar="N", help="replicates per grid point")
     run.add_argument("--out", metavar="DIR", help="output folder (default results/NAME)")
     run.add_argument("--no-resume", dest="resume", action="store_false",
                      help="discard the stored rows of this study and start again")
@@ -54,9 +55,10 @@ def add_parsers(commands, add_json) -> None:
 
 def _add_common(parser) -> None:
     parser.add_argument("--quick", action="store_true", help="the small quick grid")
-    parser.add_argument("--seed", type=int, metavar="S", help="offset added to the study's base seed")
+    parser.add_argument("--seed", type=boundary.seed, metavar="S", help="offset added to the study's base seed")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N worker processes")
+    where.add_argument("--workers", type=boundary.workers, metavar="N",
+                       help="start a local Dask cluster of N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS", help="submit to this Dask scheduler (tcp://host:port)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a claim is not reproduced")

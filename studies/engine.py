@@ -19,6 +19,7 @@ import hashlib
 import importlib.util
 import os
 import pkgutil
+import sqlite3
 import sys
 import time
 import traceback
@@ -28,7 +29,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from sensorplan.models.errors import InputError
+from sensorplan.models import validation
+from sensorplan.models.errors import INTERRUPT_STATUSES, InputError, Interrupted, SolverInterrupted
 from sensorplan.studies import grid as grids
 from sensorplan.studies import store as stores
 from sensorplan.studies.progress import Progress
@@ -81,9 +83,9 @@ def load_study_file(path) -> Study:
     sys.modules[name] = module
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - a broken user file is bad input
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a broken user file is bad input
         del sys.modules[name]
-        raise InputError("study", f"{path} fails to import: {type(exc).__name__}: {exc}") from None
+        raise InputError("study", f"{path} fails to import: {import_failure(exc)}") from None
     study = getattr(module, "STUDY", None)
     if not isinstance(study, Study):
         raise InputError("study", f"{path} defines no STUDY = Study(...)")
@@ -91,6 +93,13 @@ def load_study_file(path) -> Study:
 
     cloudpickle.register_pickle_by_value(module)
     return study
+
+
+def import_failure(exc: BaseException) -> str:
+    """One line for a user's file that raised, or called ``sys.exit()``, at import."""
+    if isinstance(exc, SystemExit):
+        return f"it calls sys.exit({exc.code!r}) at import"
+    return describe_error(exc)
 
 
 def load_study(name_or_path: str) -> Study:
@@ -232,27 +241,49 @@ def _unpickle_run(payload: bytes):
 
 
 def execute_remote(study_name: str, payload: bytes, point: Mapping, seed: int) -> dict:
-    """:func:`execute` on a Dask worker: ``run`` arrives cloudpickled (by value for user files)."""
+    """:func:`execute` on a Dask worker: ``run`` arrives cloudpickled (by value for user files).
+
+    An interrupt on the worker comes back as status ``interrupted``: the parent stops, stores nothing.
+    """
     try:
         run = _unpickle_run(payload)
     except Exception as exc:  # noqa: BLE001 - e.g. a module the worker cannot import
         return {"study": study_name, "status": "failed", "metrics": {}, "arrays": None,
                 "error": f"cannot load the study on the worker: {describe_error(exc)}", "elapsed_s": None}
-    return execute(study_name, run, point, seed)
+    try:
+        return execute(study_name, run, point, seed)
+    except KeyboardInterrupt as exc:
+        return {"study": study_name, "status": "interrupted", "error": describe_error(exc)}
 
 
 def execute(study_name: str, run, point: Mapping, seed: int) -> dict:
-    """Run one (point, seed), on whichever process; never raises for the study's own errors."""
+    """Run one (point, seed), on whichever process; never raises for the study's own errors.
+
+    Ctrl-C is not the study's error: a ``KeyboardInterrupt``, or a metric
+    ``*status`` holding a solver's interrupt status (a native solver that caught
+    Ctrl-C itself), raises :class:`~sensorplan.models.errors.Interrupted`, so
+    an interrupted solve is never stored as a result.
+    """
     start = time.perf_counter()
     try:
         metrics, arrays = _flatten(point, run(dict(point), seed))
+        _raise_if_interrupted(metrics)
         record = {"status": "ok", "metrics": metrics, "arrays": stores.encode_arrays(arrays), "error": None}
+    except SystemExit as exc:  # a study calling sys.exit() must not end the sweep as a success
+        record = {"status": "failed", "metrics": {}, "arrays": None,
+                  "error": f"run() called sys.exit({exc.code!r})", "traceback": describe_traceback(exc)}
     except Exception as exc:  # noqa: BLE001 - a failing point is data, not a crash
         record = {"status": "failed", "metrics": {}, "arrays": None, "error": describe_error(exc),
                   "traceback": describe_traceback(exc)}
     record["study"] = study_name
     record["elapsed_s"] = time.perf_counter() - start
     return record
+
+
+def _raise_if_interrupted(metrics: Mapping) -> None:
+    for key, value in metrics.items():
+        if key.endswith("status") and isinstance(value, str) and value in INTERRUPT_STATUSES:
+            raise SolverInterrupted(key, value)
 
 
 # ------------------------------------------------------------ execution
@@ -312,12 +343,11 @@ def pending_tasks(plan: Plan, statuses: Mapping[str, str], resume: bool, retry_f
 
 def check_out(out, study_name: str) -> Path:
     """Check the output folder without creating anything (InputError on a problem)."""
-    path = Path(out)
+    path = Path(validation.path_name("--out", out))
     if path.exists() and not path.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
-    if (path / stores.FILENAME).is_file():
-        with stores.Store(path) as existing:
-            others = [s for s in existing.studies() if s != study_name]
+    if path.is_dir():
+        others = [s for s in stores.inspect(path / stores.FILENAME) if s != study_name]
         if others:
             raise InputError("--out", f"{out} holds results of study {others[0]!r}; choose another folder")
     parent = next((p for p in [path, *path.parents] if p.exists()), Path("."))
@@ -364,7 +394,7 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
         progress = Progress(plan.study.name, len(todo), skipped=len(plan.tasks) - len(todo), quiet=quiet)
         try:
             for task, record in _results(plan.study, todo, client):
-                store.put(task, record)
+                _put(store, task, record)
                 progress.update(record["status"] == "ok")
         finally:
             progress.close()
@@ -372,9 +402,26 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
         store.finish_run(run_id, wall)
         rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})
     frame = stores.table(plan.study.name, plan.tasks, rows)
-    stores.export(frame, folder)
+    try:
+        stores.export(frame, folder)
+    except OSError as exc:
+        raise InputError("--out", f"cannot write the tables in {folder}: {exc.strerror or exc}; the {len(rows)} "
+                                  "rows in results.sqlite are intact: free space and rerun to export") from None
     failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
     return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
+
+
+def _put(store, task, record) -> None:
+    """Commit one row; a full disk (or file-size limit) stops the sweep with the stored count."""
+    try:
+        store.put(task, record)
+    except (sqlite3.Error, OSError) as exc:
+        try:
+            kept = len(store.statuses(record["study"]))
+        except sqlite3.Error:
+            kept = "the committed"
+        raise InputError("--out", f"cannot write {store.path}: {exc}; {kept} rows stored are intact: "
+                                  "free space and rerun to resume") from None
 
 
 def _results(study: Study, todo: list, client):
@@ -413,12 +460,19 @@ def _results(study: Study, todo: list, client):
     try:
         for future in completed:
             task = futures.pop(future)
+            if future.status == "cancelled":
+                raise InputError("--scheduler", "the Dask scheduler cancelled the work (lost connection?); "
+                                                "rerun to resume")
+            if future.status == "error" and isinstance(future.exception(), KeyboardInterrupt):
+                raise Interrupted("interrupted on a worker")
             if future.status == "error":
                 exc = future.exception()
                 record = {"study": study.name, "status": "failed", "metrics": {}, "arrays": None,
                           "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None}
             else:
                 record = future.result()
+                if record["status"] == "interrupted":
+                    raise Interrupted(f"interrupted on a worker: {record['error']}")
             future.release()
             submit_next()
             yield task, record

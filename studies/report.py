@@ -13,6 +13,7 @@ from typing import Sequence
 import pandas as pd
 
 from sensorplan.studies.engine import describe_error
+from sensorplan.studies.store import atomic_write
 from sensorplan.studies.study import ClaimResult, Study
 
 PACKAGES = ("sensorplan", "numpy", "scipy", "casadi", "pandas", "pyarrow", "dask", "distributed",
@@ -112,9 +113,8 @@ def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float 
         "figures": [str(Path(p).relative_to(out)) if Path(p).is_relative_to(out) else str(p) for p in figures],
         "figure_errors": figure_errors,
     })
-    temporary = out / ".summary.json.tmp"
-    temporary.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    temporary.replace(out / "summary.json")
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    atomic_write(out / "summary.json", lambda path: Path(path).write_text(text))
     return summary
 
 
@@ -172,10 +172,7 @@ Tables: <a href="{rel / 'results.csv'}">results.csv</a>, <a href="{rel / 'result
 def write_html(path: Path, title: str, body: str) -> Path:
     page = (f"<!doctype html><html><head><meta charset=utf-8><title>{html.escape(title)}</title>"
             f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>\n{body}</body></html>\n")
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(page)
-    temporary.replace(path)
-    return path
+    return atomic_write(path, lambda temporary: Path(temporary).write_text(page))
 
 
 def versions_table(versions: dict) -> str:

@@ -36,6 +36,7 @@ from sensorplan.models.detection import (
 from sensorplan.models.errors import SolverError
 from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition, wrap_angle
 from sensorplan.models.unicycle import discrete_rhs
+from sensorplan.ocp.interrupts import raise_if_interrupted
 
 
 @dataclass(frozen=True)
@@ -246,6 +247,7 @@ class OneStepNLP:
                             [prm.alpha, prm.gamma]])
         result = self.solver(x0=u0, p=p, lbx=[-prm.v_max, -prm.w_max], ubx=[prm.v_max, prm.w_max])
         stats = self.solver.stats()
+        raise_if_interrupted("ipopt", stats.get("return_status"))
         if not stats["success"]:
             raise SolverError("ipopt", stats["return_status"], "one-step P_d problem (4.93)-(4.94)")
         return np.asarray(result["x"]).ravel(), -float(result["f"])

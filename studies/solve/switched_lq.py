@@ -20,9 +20,11 @@ from pathlib import Path
 
 from sensorplan.models import validation
 from sensorplan.models.errors import InputError
-from sensorplan.models.switched import SwitchedLQ, chapter6_example
+from sensorplan.models.switched import MAX_HORIZON, SwitchedLQ, chapter6_example
+from sensorplan.studies import boundary
 
 NAME = "switched-lq"
+MAX_FILE_BYTES = 16 * 2**20
 HELP = "switched LQ problem of Section 6.3 (6.15)-(6.18): exact, SDRE, multiple shooting, MINLP, relaxation"
 
 
@@ -84,16 +86,21 @@ def add_arguments(parser) -> None:
                         help="JSON or TOML file with keys A, B, Q, R (one matrix per mode), Pf, x0, N")
     parser.add_argument("--horizon", metavar="N", help="horizon N (default: the problem's, 100)")
     parser.add_argument("--x0", metavar="X1,X2,...", help="initial state (default [0.5596, -0.6387])")
-    parser.add_argument("--seed", type=int, default=0, help="seed (stochastic methods: adp)")
+    parser.add_argument("--seed", type=boundary.seed, default=0, help="seed (stochastic methods: adp)")
 
 
 def load_problem(path: str) -> SwitchedLQ:
     """A :class:`SwitchedLQ` from a JSON or TOML file (keys A, B, Q, R, Pf, x0, N)."""
     file = Path(path)
     try:
-        text = file.read_text()
+        size = file.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise InputError("--problem", f"{path} is {size} bytes; a problem file is at most {MAX_FILE_BYTES}")
+        text = file.read_bytes().decode("utf-8")
     except OSError as exc:
         raise InputError("--problem", f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputError("--problem", f"{path} is not a UTF-8 text file (JSON or TOML)") from None
     try:
         if file.suffix.lower() == ".toml":
             try:
@@ -103,11 +110,17 @@ def load_problem(path: str) -> SwitchedLQ:
             data = tomllib.loads(text)
         else:
             data = json.loads(text)
-    except ValueError as exc:
-        raise InputError("--problem", f"cannot parse {path}: {str(exc).splitlines()[0]}") from None
+    except (ValueError, RecursionError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if isinstance(exc, RecursionError):
+            reason = "nested too deeply"
+        raise InputError("--problem", f"cannot parse {path}: {reason}") from None
     if not isinstance(data, dict):
         raise InputError("--problem", "expected a table/object with keys A, B, Q, R, Pf, x0, N")
-    return SwitchedLQ.from_dict(data)
+    try:
+        return SwitchedLQ.from_dict(data)
+    except RecursionError:
+        raise InputError("--problem", f"{path}: a matrix is nested too deeply") from None
 
 
 def build_problem(args) -> SwitchedLQ:
@@ -115,7 +128,7 @@ def build_problem(args) -> SwitchedLQ:
     problem = load_problem(args.problem) if args.problem else chapter6_example()
     changes = {}
     if args.horizon is not None:
-        changes["N"] = validation.positive_int("--horizon", args.horizon)
+        changes["N"] = validation.positive_int("--horizon", args.horizon, maximum=MAX_HORIZON)
     if args.x0 is not None:
         changes["x0"] = validation.parse_vector("--x0", args.x0, problem.n_states)
     return problem.with_(**changes) if changes else problem

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -18,6 +19,11 @@ from sensorplan.ocp.unicycle import N_DEFAULT, exact_clearance, solve_min_time
 
 NAME = "unicycle"
 HELP = "minimum-time path of the second-order unicycle (2.4) from a start to a goal pose under the bounds of 5.1"
+
+#: Limits that keep one solve within a few GB: the NLP grows with intervals x obstacle corners.
+MAX_INTERVALS = 2_000
+MAX_CORNERS = 200
+MAX_FILE_BYTES = 16 * 2**20
 
 DEFAULT_START = "0,0,0"
 DEFAULT_GOAL = f"10,5,{math.pi / 2:.6f}"
@@ -55,26 +61,47 @@ def _check_simple(field: str, corners, shown) -> None:
 
 
 def _obstacles(args) -> list:
+    for text in args.obstacle:
+        _check_corners("--obstacle", str(text).count(";") + 1)
     polygons = [_polygon("--obstacle", text) for text in args.obstacle]
     if args.obstacles:
+        polygons.extend(_obstacle_file(args.obstacles))
+    _check_corners("--obstacle/--obstacles", sum(len(p) for p in polygons))
+    return polygons
+
+
+def _check_corners(field: str, count: int) -> None:
+    if count > MAX_CORNERS:
+        raise InputError(field, f"{count} obstacle corners in all; at most {MAX_CORNERS} are accepted "
+                                "(the NLP grows with intervals x corners: simplify the polygons)")
+
+
+def _obstacle_file(path) -> list:
+    try:
+        size = Path(path).stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise InputError("--obstacles", f"{path} is {size} bytes; at most {MAX_FILE_BYTES} are read")
+        with open(path, encoding="utf-8") as handle:
+            data = json.load(handle)
+    except (OSError, ValueError, RecursionError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).splitlines()[0][:120] \
+            if str(exc) else type(exc).__name__
+        raise InputError("--obstacles", f"cannot read {path!r}: {reason}") from None
+    if isinstance(data, dict):
+        data = data.get("obstacles")
+    if not isinstance(data, list):
+        raise InputError("--obstacles", "expected a JSON list of polygons")
+    polygons = []
+    for corners in data:
         try:
-            with open(args.obstacles, encoding="utf-8") as handle:
-                data = json.load(handle)
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError("--obstacles", f"cannot read {args.obstacles!r}: {exc}") from None
-        if isinstance(data, dict):
-            data = data.get("obstacles")
-        if not isinstance(data, list):
-            raise InputError("--obstacles", "expected a JSON list of polygons")
-        for corners in data:
-            try:
-                array = np.asarray(corners, dtype=float)
-            except (TypeError, ValueError):
-                raise InputError("--obstacles", f"expected corner lists, got {corners!r}") from None
-            if array.ndim != 2 or array.shape[1] != 2 or len(array) < 3 or not np.all(np.isfinite(array)):
-                raise InputError("--obstacles", f"expected at least 3 [x, y] corners, got {corners!r}")
-            _check_simple("--obstacles", array, corners)
-            polygons.append(array)
+            array = np.asarray(corners, dtype=float)
+        except (TypeError, ValueError, RecursionError):
+            raise InputError("--obstacles", f"expected corner lists, got {str(corners)[:60]}") from None
+        if array.ndim != 2 or array.shape[1] != 2 or len(array) < 3 or not np.all(np.isfinite(array)):
+            raise InputError("--obstacles", f"expected at least 3 finite [x, y] corners, got {str(corners)[:60]}")
+        _check_corners("--obstacles", len(array) + sum(len(p) for p in polygons))
+        _check_simple("--obstacles", array, str(corners)[:60])
+        polygons.append(array)
     return polygons
 
 
@@ -97,7 +124,7 @@ def _check_free(field: str, pose, obstacles, clearance: float) -> None:
 def run(args) -> dict:
     start = parse_vector("--start", args.start, length=3)
     goal = parse_vector("--goal", args.goal, length=3)
-    N = positive_int("--intervals", args.intervals, minimum=2)
+    N = positive_int("--intervals", args.intervals, minimum=2, maximum=MAX_INTERVALS)
     clearance = _clearance(args.clearance)
     obstacles = _obstacles(args)
     _check_free("--start", start, obstacles, clearance)
