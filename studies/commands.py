@@ -6,9 +6,11 @@ output folder is created; a bad input is one line on stderr and exit 2.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
+from sensorplan.models import validation
 from sensorplan.models.errors import CheckFailed, InputError
 from sensorplan.studies import boundary
 
@@ -92,6 +94,10 @@ def list_studies(args) -> dict:
 def run_study(args) -> dict:
     from sensorplan.studies import engine, report
 
+    from sensorplan.studies import scheduler
+
+    if args.scheduler:
+        scheduler.parse_address(args.scheduler)
     study = engine.load_study(args.name)
     plan = engine.make_plan(study, quick=args.quick, set_items=args.set_items, config=args.config,
                             seed=args.seed, replicates=args.replicates)
@@ -103,8 +109,9 @@ def run_study(args) -> dict:
                                   retry_failed=args.retry_failed, quiet=args.quiet)
     finally:
         engine.close(client)
-    summary = report.summarize(study, plan.describe(), outcome.frame, outcome.wall_time_s, outcome.out)
-    report.study_report(outcome.out, summary)
+    with _writing(outcome.out):
+        summary = report.summarize(study, plan.describe(), outcome.frame, outcome.wall_time_s, outcome.out)
+        report.study_report(outcome.out, summary)
     result = {**_brief(summary), "out": str(outcome.out), "computed": outcome.computed,
               "resumed": outcome.skipped, "text": _text(summary, outcome)}
     _strict(args, summary["claims"], result)
@@ -117,7 +124,7 @@ def report_study(args) -> dict:
     from sensorplan.studies import store as stores
 
     study = engine.load_study(args.name)
-    out = Path(args.out)
+    out = Path(validation.path_name("--out", args.out))
     if not (out / stores.FILENAME).is_file() and (out / study.name / stores.FILENAME).is_file():
         out = out / study.name  # the folder of `sensorplan reproduce --out DIR`
     if not (out / stores.FILENAME).is_file():
@@ -130,9 +137,10 @@ def report_study(args) -> dict:
         tasks = grids.tasks(study, plan["grid"], plan["replicates"], plan["base_seed"])
         rows = store.rows(study.name, {t.param_hash for t in tasks})
     frame = stores.table(study.name, tasks, rows)
-    stores.export(frame, out)
-    summary = report.summarize(study, plan, frame, wall, out)
-    path = report.study_report(out, summary)
+    with _writing(out):
+        stores.export(frame, out)
+        summary = report.summarize(study, plan, frame, wall, out)
+        path = report.study_report(out, summary)
     lines = [f"{study.name}: {summary['rows_stored']}/{summary['rows_planned']} rows stored "
              f"({summary['rows_failed']} failed)", *_claim_lines(summary["claims"]), f"wrote {path}"]
     return {**_brief(summary), "report": str(path), "text": "\n".join(lines)}
@@ -142,9 +150,7 @@ def reproduce_all(args) -> dict:
     from sensorplan.studies import engine, report
 
     start = time.perf_counter()
-    out = Path(args.out)
-    if args.seed is not None and args.seed < 0:
-        raise InputError("--seed", f"must be a non-negative integer, got {args.seed}")
+    out = Path(validation.path_name("--out", args.out))
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
     studies, broken = engine.discover()
@@ -196,6 +202,17 @@ def reproduce_all(args) -> dict:
 
 
 # ------------------------------------------------------------ helpers
+
+
+@contextlib.contextmanager
+def _writing(out: Path):
+    """Tables, figures and reports: a folder that cannot be written is one line naming ``--out``."""
+    try:
+        yield
+    except OSError as exc:
+        where = exc.filename or out
+        raise InputError("--out", f"cannot write {where}: {exc.strerror or exc}; the rows in "
+                                  "results.sqlite are intact: rerun `sensorplan study report` when it is fixed") from None
 
 
 def _mkdir(path: Path) -> None:

@@ -181,13 +181,12 @@ def make_plan(study: Study, quick: bool = False, set_items: Sequence[str] = (), 
     if replicates is not None:
         overrides["replicates"] = grids.check_replicates(replicates, "--replicates")
     if seed is not None:
-        if seed < 0:
-            raise InputError("--seed", f"must be a non-negative integer, got {seed}")
-        overrides["seed"] = seed
+        overrides["seed"] = grids.check_seed(seed, "--seed")
     count = overrides.pop("replicates", study.quick_replicates if quick else study.replicates)
     count = grids.check_replicates(count, f"study {study.name}: replicates")
     offset = overrides.pop("seed", 0)
     chosen = {**base, **overrides}
+    grids.check_size(chosen, count, "--set" if set_items else f"--config {config}" if config else "replicates")
     base_seed = int(getattr(study, "seed", 0)) + offset
     return Plan(study, chosen, count, base_seed, quick, grids.tasks(study, chosen, count, base_seed))
 
@@ -298,12 +297,9 @@ def connect(workers: int | None = None, scheduler: str | None = None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
-        if "://" not in scheduler and ":" not in scheduler:
-            raise InputError("--scheduler", f"{scheduler!r} is not an address like tcp://host:8786")
-        try:
-            return Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError("--scheduler", f"cannot connect to {scheduler}: {exc}") from None
+        from sensorplan.studies import scheduler as schedulers
+
+        return schedulers.connect(scheduler)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError("--workers", f"must be a positive integer, got {workers!r}")
     cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,

@@ -28,6 +28,10 @@ from sensorplan.models.errors import InputError
 
 _SCALARS = (bool, int, float, str)
 MAX_REPLICATES = 1_000_000
+#: Rows one sweep may plan: each planned row takes about TASK_BYTES of memory before any work starts.
+MAX_ROWS = 1_000_000
+TASK_BYTES = 600
+MAX_INT = 2**63 - 1  # grid values, seeds: what SQLite, Parquet and numpy can hold
 CONFIG_KEYS = ("grid", "replicates", "seed")
 
 
@@ -136,21 +140,49 @@ def check_axis(name: str, values, field: str) -> list:
             raise InputError(field, f"axis {name!r}: value {v!r} is not a number, string or bool")
         if isinstance(v, float) and not math.isfinite(v):
             raise InputError(field, f"axis {name!r}: value {v!r} is not finite")
+        if isinstance(v, int) and not -MAX_INT - 1 <= v <= MAX_INT:
+            raise InputError(field, f"axis {name!r}: integer {_digits(v)} does not fit in 64 bits")
+        if isinstance(v, str) and len(v) > 1000:
+            raise InputError(field, f"axis {name!r}: a value of {len(v)} characters (at most 1000)")
     if len({json.dumps(v) for v in values}) != len(values):
         raise InputError(field, f"axis {name!r} repeats a value: {values}")
     axis_kind(values)
     return values
 
 
+def _digits(value: int) -> str:
+    text = str(value)
+    return text if len(text) <= 24 else f"{text[:8]}...({len(text)} digits)"
+
+
+def check_size(grid: Mapping[str, Sequence], replicates: int, field: str) -> int:
+    """The number of rows of a sweep, refused up front when it exceeds :data:`MAX_ROWS`."""
+    rows = math.prod(len(v) for v in grid.values()) * replicates
+    if rows > MAX_ROWS:
+        shape = " x ".join(str(len(v)) for v in grid.values())
+        raise InputError(field, f"the sweep would have {shape} points x {replicates} replicates = {rows:.3g} rows "
+                                f"(about {rows * TASK_BYTES / 1e9:.3g} GB to plan); at most {MAX_ROWS:,} rows")
+    return rows
+
+
+def check_seed(value, field: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= int(value) <= MAX_INT:
+        shown = _digits(value) if isinstance(value, int) else repr(value)
+        raise InputError(field, f"must be an integer from 0 to 2**63-1, got {shown}")
+    return int(value)
+
+
 def check_replicates(value, field: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InputError(field, f"replicates must be a positive integer, got {value!r}")
     if not 1 <= int(value) <= MAX_REPLICATES:
-        raise InputError(field, f"replicates must be between 1 and {MAX_REPLICATES}, got {value}")
+        raise InputError(field, f"replicates must be between 1 and {MAX_REPLICATES}, got {_digits(int(value))}")
     return int(value)
 
 
 def parse_int(text: str, field: str) -> int:
+    if len(text.strip()) > 30:
+        raise InputError(field, f"{len(text.strip())} digits is not a usable integer")
     try:
         return int(text.strip())
     except (ValueError, AttributeError):
@@ -171,6 +203,8 @@ def coerce_text(text: str, kind: type, field: str):
             return text.lower() in _TRUE
         raise InputError(field, f"{text!r} is not a boolean (true/false)")
     if kind is int:
+        if len(text) > 30:
+            raise InputError(field, f"{len(text)} digits is not a usable integer")
         try:
             return int(text)
         except ValueError:
@@ -191,6 +225,8 @@ def coerce_typed(value, kind: type, field: str):
     if isinstance(value, np.generic):
         value = value.item()
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        if abs(value) > MAX_INT:
+            raise InputError(field, f"integer {_digits(value)} does not fit in 64 bits")
         return float(value)
     if kind is bool and isinstance(value, bool):
         return value
@@ -284,8 +320,5 @@ def parse_config(config: Mapping, kinds: Mapping[str, type], path: str) -> dict:
     if "replicates" in config:
         out["replicates"] = check_replicates(config["replicates"], f"{field}: replicates")
     if "seed" in config:
-        seed = config["seed"]
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise InputError(f"{field}: seed", f"must be a non-negative integer, got {seed!r}")
-        out["seed"] = seed
+        out["seed"] = check_seed(config["seed"], f"{field}: seed")
     return out

@@ -239,8 +239,9 @@ def _connect_read_only(path: Path) -> sqlite3.Connection:
     from urllib.parse import quote
 
     uri = f"file:{quote(str(path.resolve()))}?mode=ro"
-    if _read_only(path):
-        uri += "&immutable=1"  # nobody can be writing to a folder we cannot write to
+    if _read_only(path) or not path.with_name(path.name + "-wal").exists():
+        # no write-ahead log: the file is the whole database, read it without creating -shm/-wal files
+        uri += "&immutable=1"
     return sqlite3.connect(uri, uri=True, timeout=30)
 
 

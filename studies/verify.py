@@ -69,6 +69,7 @@ def load_plugin(path) -> list[str]:
 
     The file calls :func:`register_check` at import, exactly like the modules of
     :mod:`sensorplan.studies.checks`. Loading the same file twice is a no-op.
+    A plugin is Python code: loading it runs it with the user's own rights.
     """
     import importlib.util
     import sys
@@ -88,9 +89,11 @@ def load_plugin(path) -> list[str]:
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - a broken user file is bad input
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a broken user file is bad input
         for name in set(_REGISTRY) - before:
             unregister_check(name)
+        if isinstance(exc, SystemExit):
+            raise InputError("--plugin", f"{path} calls sys.exit({exc.code!r}) at import") from None
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         raise InputError("--plugin", f"{path} fails to import: {type(exc).__name__}: {reason}") from None
     added = sorted(set(_REGISTRY) - before)
@@ -108,12 +111,27 @@ def registered_checks() -> list[str]:
 
 def run_checks(names=None, seed: int = 0) -> list[CheckResult]:
     """Run the named checks (all when ``names`` is empty), each with its own seeded RNG."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise InputError("seed", f"must be an integer from 0 to 2**63-1, got {seed!r}")
     available = registered_checks()
     names = list(names) if names else available
     for name in names:
         if name not in _REGISTRY:
             raise InputError("NAME", f"unknown check {name!r}; available: {', '.join(available)}")
-    return [_REGISTRY[name](check_rng(name, seed)) for name in names]
+    return [_run_one(name, seed) for name in names]
+
+
+def _run_one(name: str, seed: int) -> CheckResult:
+    """One check; a check that raises or returns something else than a CheckResult is broken input."""
+    try:
+        result = _REGISTRY[name](check_rng(name, seed))
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a user's check is user input
+        reason = " ".join(str(exc).split())[:200]
+        raise InputError(f"check {name!r}", f"raised {type(exc).__name__}: {reason}") from None
+    if not isinstance(result, CheckResult):
+        raise InputError(f"check {name!r}", f"returned {type(result).__name__}, expected a CheckResult "
+                                            "(use sensorplan.studies.verify.compare)")
+    return result
 
 
 def check_rng(name: str, seed: int = 0) -> np.random.Generator:

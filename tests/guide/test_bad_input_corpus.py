@@ -1,4 +1,4 @@
-"""The bad-input corpus (issue 9): every malformed input is a typed, one-line error naming its field.
+"""The bad-input corpus: every malformed input is a typed, one-line error naming its field.
 
 CLI cases run ``sensorplan.studies.cli.main`` in-process (a few also through
 the installed ``sensorplan`` script) from an empty working folder, and assert:
@@ -147,20 +147,246 @@ CLI_CASES = [
 ]
 
 
+# ---------------------------------------------------------------- hostile inputs (the boundary layer)
+
+DEEP_PATH = "/".join(["d" * 200] * 22)  # 4,400 characters
+
+
+def _store(path: Path, study: str) -> None:
+    """A results store of ``study`` (as a sweep leaves it), written through the store itself."""
+    from sensorplan.studies import store as stores
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with stores.Store(path.parent, writer=True) as store:
+        store.start_run(study, {"study": study})
+
+
+def _foreign_sqlite(path: Path) -> None:
+    import sqlite3
+
+    with sqlite3.connect(path) as conn:
+        conn.execute("CREATE TABLE customers (id INTEGER PRIMARY KEY, name TEXT)")
+        conn.execute("INSERT INTO customers VALUES (1, 'Ada')")
+    conn.close()
+
+
+def _folder_with(name: str, make):
+    def build(folder: Path) -> None:
+        folder.mkdir(exist_ok=True)
+        make(folder / name)
+    return build
+
+
+def _corners(n: int) -> list:
+    return [[5 + 1.5 * math.cos(2 * math.pi * k / n), 2 + 1.5 * math.sin(2 * math.pi * k / n)] for k in range(n)]
+
+
+def _write(text_or_bytes):
+    def make(path: Path) -> None:
+        if isinstance(text_or_bytes, bytes):
+            path.write_bytes(text_or_bytes)
+        else:
+            path.write_text(text_or_bytes)
+    return make
+
+
+def _sparse(size: int):
+    def make(path: Path) -> None:
+        with open(path, "wb") as handle:
+            handle.truncate(size)
+    return make
+
+
+def _live_lock(path: Path) -> None:
+    import os
+    import socket
+
+    path.write_text(f"{os.getppid()} {socket.gethostname()} 0\\n")  # the pytest parent: alive
+
+
+def _deep(depth: int) -> str:
+    return "[" * depth + "]" * depth
+
+
+_GRID_250 = ",".join(str(4.0 + k) for k in range(250))
+_CONFIG_HUGE = "[grid]\n" + "".join(f"{a} = [{_GRID_250}]\n" for a in ("goal_x", "goal_y", "goal_heading_deg",
+                                                                     "v_max", "w_max_deg"))
+_PLUGIN_CHECK = "from sensorplan.studies.verify import register_check\n@register_check('{name}')\ndef c(rng):\n    {body}\n"
+
+# files made only for the cases that name them (some are large or odd)
+LAZY_FILES = {
+    "lq_garbage.json": _write(bytes(range(256)) * 40),
+    "lq_deep.json": _write('{"A": ' + _deep(10_000) + "}"),
+    "lq_deep.toml": _write("A = " + _deep(10_000) + "\n"),
+    "lq_deep_matrix.json": _write(_lq(A=[json.loads(_deep(900)), GOOD_LQ["A"][1]])),
+    "lq_N_inf.json": _write(_lq().replace('"N": 5', '"N": Infinity')),
+    "lq_N_inf.toml": _write('A = [[[1.0]]]\nB = [[[1.0]]]\nQ = [[[1.0]]]\nR = [[[1.0]]]\nPf = [[1.0]]\n'
+                            'x0 = [1.0]\nN = inf\n'),
+    "lq_N_int64.json": _write(_lq().replace('"N": 5', '"N": 99999999999999999999')),
+    "lq_N_huge.toml": _write('A = [[[1.0]]]\nB = [[[1.0]]]\nQ = [[[1.0]]]\nR = [[[1.0]]]\nPf = [[1.0]]\n'
+                             'x0 = [1.0]\nN = 9223372036854775807\n'),
+    "lq_x0_1e400.json": _write(_lq().replace('"x0": [1.0, 0.0]', '"x0": [1e400, 0.0]')),
+    "lq_A_text.json": _write(_lq(A="identity")),
+    "lq_huge_file.json": _sparse(17 * 2**20),
+    "obstacles_10k.json": _write(json.dumps([_corners(10_000)])),
+    "obstacles_many.json": _write(json.dumps([[[x, 0.0], [x + 0.1, 0.0], [x, 0.1]] for x in range(20, 300)])),
+    "obstacles_deep.json": _write(_deep(50_000)),
+    "obstacles_garbage.json": _write(b"\\xff\\xfe\\x00garbage" * 100),
+    "obstacles_huge_file.json": _sparse(17 * 2**20),
+    "config_inf.toml": _write("[grid]\ngoal_x = [inf]\n"),
+    "config_nan.json": _write('{"grid": {"goal_x": [NaN]}}'),
+    "config_int64.toml": _write("[grid]\ngoal_x = [1" + "0" * 400 + "]\n"),
+    "config_seed_huge.toml": _write("seed = 99999999999999999999\n"),
+    "config_seed_negative.json": _write('{"seed": -1}'),
+    "config_replicates_huge.toml": _write("replicates = 10000000000\n"),
+    "config_deep.json": _write('{"grid": {"goal_x": ' + _deep(100_000) + "}}"),
+    "config_garbage.toml": _write(bytes(range(256))),
+    "config_grid_huge.toml": _write(_CONFIG_HUGE),
+    "study_exit0.py": _write("import sys\nsys.exit(0)\n"),
+    "study_exit1.py": _write("raise SystemExit(1)\n"),
+    "study_raises.py": _write("raise ValueError('no')\n"),
+    "plugin_exit0.py": _write("import sys\nsys.exit(0)\n"),
+    "plugin_check_raises.py": _write(_PLUGIN_CHECK.format(name="hostile_raises", body="raise ValueError('bad')")),
+    "plugin_check_none.py": _write(_PLUGIN_CHECK.format(name="hostile_none", body="return None")),
+    "plugin_check_exit.py": _write(_PLUGIN_CHECK.format(name="hostile_exit", body="raise SystemExit(0)")),
+    "out_garbage": _folder_with("results.sqlite", _write(b"this is not a database" * 50)),
+    "out_folder_store": _folder_with("results.sqlite", lambda p: p.mkdir()),
+    "out_foreign": _folder_with("results.sqlite", _foreign_sqlite),
+    "out_truncated": _folder_with("results.sqlite", _write(b"SQLite format 3\\x00" + b"\\x00" * 50)),
+    "out_other_study": _folder_with("results.sqlite", lambda p: _store(p, "mc-variance")),
+    "out_lock_dir": _folder_with("results.sqlite.lock", lambda p: p.mkdir()),
+    "out_live_lock": _folder_with("results.sqlite.lock", _live_lock),
+}
+
+HOSTILE_CASES = [
+    # problem files: binary garbage, deep nesting, inf, integers beyond int64, size
+    ("lq-problem-binary", "solve switched-lq --problem {d}/lq_garbage.json", "--problem"),
+    ("lq-problem-deep-json", "solve switched-lq --problem {d}/lq_deep.json", "--problem"),
+    ("lq-problem-deep-toml", "solve switched-lq --problem {d}/lq_deep.toml", "--problem"),
+    ("lq-problem-deep-matrix", "solve switched-lq --problem {d}/lq_deep_matrix.json", "A"),
+    ("lq-problem-N-inf-json", "solve switched-lq --problem {d}/lq_N_inf.json", "N"),
+    ("lq-problem-N-inf-toml", "solve switched-lq --problem {d}/lq_N_inf.toml", "N"),
+    ("lq-problem-N-beyond-int64", "solve switched-lq --problem {d}/lq_N_int64.json", "N"),
+    ("lq-problem-N-int64-max", "solve switched-lq --problem {d}/lq_N_huge.toml", "N"),
+    ("lq-problem-x0-overflowing-literal", "solve switched-lq --problem {d}/lq_x0_1e400.json", "x0"),
+    ("lq-problem-A-text", "solve switched-lq --problem {d}/lq_A_text.json", "A"),
+    ("lq-problem-17MB", "solve switched-lq --problem {d}/lq_huge_file.json", "--problem"),
+    # numbers on the command line
+    ("lq-horizon-beyond-int64", "solve switched-lq --horizon 99999999999999999999", "--horizon"),
+    ("lq-horizon-1e23-digits", "solve switched-lq --horizon 100000000000000000000000", "--horizon"),
+    ("lq-horizon-1e23", "solve switched-lq --horizon 1e23", "--horizon"),
+    ("lq-horizon-inf", "solve switched-lq --horizon inf", "--horizon"),
+    ("lq-horizon-huge", "solve switched-lq --horizon 1000000", "--horizon"),
+    ("lq-horizon-1000-digits", "solve switched-lq --horizon " + "9" * 1000, "--horizon"),
+    ("lq-seed-negative", "solve switched-lq --seed=-1", "--seed"),
+    ("lq-seed-beyond-int64", "solve switched-lq --seed 99999999999999999999", "--seed"),
+    ("lq-x0-inf", "solve switched-lq --x0 inf,0", "--x0"),
+    ("lq-x0-1e400", "solve switched-lq --x0 1e400,0", "--x0"),
+    ("unicycle-intervals-beyond-int64", "solve unicycle --intervals 99999999999999999999", "--intervals"),
+    ("unicycle-intervals-huge", "solve unicycle --intervals 100000", "--intervals"),
+    ("unicycle-intervals-inf", "solve unicycle --intervals inf", "--intervals"),
+    ("unicycle-clearance-inf", "solve unicycle --clearance inf", "--clearance"),
+    # obstacles that would take many GB
+    ("unicycle-obstacle-10k-corners", "solve unicycle --obstacle " + ";".join(f"{x:.5f},{y:.5f}" for x, y in
+                                                                          _corners(10_000)), "--obstacle"),
+    ("unicycle-obstacles-10k-corners", "solve unicycle --obstacles {d}/obstacles_10k.json", "--obstacles"),
+    ("unicycle-obstacles-many-polygons", "solve unicycle --obstacles {d}/obstacles_many.json", "--obstacles"),
+    ("unicycle-obstacles-deep", "solve unicycle --obstacles {d}/obstacles_deep.json", "--obstacles"),
+    ("unicycle-obstacles-binary", "solve unicycle --obstacles {d}/obstacles_garbage.json", "--obstacles"),
+    ("unicycle-obstacles-17MB", "solve unicycle --obstacles {d}/obstacles_huge_file.json", "--obstacles"),
+    # verify: seeds, plugins that exit or whose checks misbehave
+    ("verify-seed-negative", "verify --seed=-1", "--seed"),
+    ("verify-seed-beyond-int64", "verify --seed 99999999999999999999", "--seed"),
+    ("verify-seed-float", "verify --seed 1.5", "--seed"),
+    ("verify-plugin-sys-exit-0", "verify --plugin {d}/plugin_exit0.py", "--plugin"),
+    ("verify-plugin-check-raises", "verify --plugin {d}/plugin_check_raises.py", "hostile_raises"),
+    ("verify-plugin-check-returns-none", "verify --plugin {d}/plugin_check_none.py", "hostile_none"),
+    ("verify-plugin-check-exits", "verify --plugin {d}/plugin_check_exit.py", "hostile_exit"),
+    # study files
+    ("study-file-sys-exit-0", "study run {d}/study_exit0.py --out {d}/out", "study"),
+    ("study-file-raise-SystemExit-1", "study run {d}/study_exit1.py --out {d}/out", "study"),
+    ("study-file-raises", "study run {d}/study_raises.py --out {d}/out", "study"),
+    # configs
+    ("study-config-inf", "study run demo --config {d}/config_inf.toml --out {d}/out", "--config"),
+    ("study-config-nan-json", "study run demo --config {d}/config_nan.json --out {d}/out", "--config"),
+    ("study-config-int-beyond-int64", "study run demo --config {d}/config_int64.toml --out {d}/out", "--config"),
+    ("study-config-seed-beyond-int64", "study run demo --config {d}/config_seed_huge.toml --out {d}/out", "seed"),
+    ("study-config-seed-negative", "study run demo --config {d}/config_seed_negative.json --out {d}/out", "seed"),
+    ("study-config-replicates-huge", "study run demo --config {d}/config_replicates_huge.toml --out {d}/out",
+     "replicates"),
+    ("study-config-deep", "study run demo --config {d}/config_deep.json --out {d}/out", "--config"),
+    ("study-config-binary", "study run demo --config {d}/config_garbage.toml --out {d}/out", "--config"),
+    ("study-config-grid-250-on-5-axes", "study run demo --config {d}/config_grid_huge.toml --out {d}/out",
+     "--config"),
+    # sizes of --set grids and counts
+    ("study-set-250-values-on-5-axes", "study run demo --out {d}/out " + " ".join(
+        f"--set {a}={_GRID_250}" for a in ("goal_x", "goal_y", "goal_heading_deg", "v_max", "w_max_deg")), "--set"),
+    ("study-set-rows-over-limit", f"study run demo --out {{d}}/out --set goal_x={_GRID_250} --set replicates=5000",
+     "--set"),
+    ("study-set-1e400", "study run demo --quick --set goal_x=1e400 --out {d}/out", "--set"),
+    ("study-set-replicates-beyond-int64", "study run demo --quick --set replicates=99999999999999999999 "
+     "--out {d}/out", "--set"),
+    ("study-replicates-huge", "study run demo --quick --replicates 10000000 --out {d}/out", "replicates"),
+    ("study-seed-beyond-int64", "study run demo --quick --seed 99999999999999999999 --out {d}/out", "--seed"),
+    ("study-workers-1000", "study run demo --quick --workers 1000 --out {d}/out", "--workers"),
+    ("study-workers-1e20", "study run demo --quick --workers 1e20 --out {d}/out", "--workers"),
+    ("study-workers-beyond-int64", "study run demo --quick --workers 100000000000000000000 --out {d}/out",
+     "--workers"),
+    # schedulers that cannot be used
+    ("study-scheduler-tls", "study run demo --quick --scheduler tls://127.0.0.1:8786 --out {d}/out", "--scheduler"),
+    ("study-scheduler-ucx", "study run demo --quick --scheduler ucx://127.0.0.1:8786 --out {d}/out", "--scheduler"),
+    ("study-scheduler-port-range", "study run demo --quick --scheduler tcp://127.0.0.1:99999 --out {d}/out",
+     "--scheduler"),
+    ("study-scheduler-refused", "study run demo --quick --scheduler tcp://127.0.0.1:1 --out {d}/out", "--scheduler"),
+    # output folders: what is in place of the store, locks, path lengths
+    ("study-out-garbage-store", "study run demo --quick --out {d}/out_garbage", "--out"),
+    ("study-out-folder-as-store", "study run demo --quick --out {d}/out_folder_store", "--out"),
+    ("study-out-foreign-sqlite", "study run demo --quick --out {d}/out_foreign", "--out"),
+    ("study-out-truncated-sqlite", "study run demo --quick --out {d}/out_truncated", "--out"),
+    ("study-out-other-study", "study run demo --quick --out {d}/out_other_study", "--out"),
+    ("study-out-lock-folder", "study run demo --quick --out {d}/out_lock_dir", "--out"),
+    ("study-out-live-lock", "study run demo --quick --out {d}/out_live_lock", "--out"),
+    ("study-out-300-char-component", "study run demo --quick --out {d}/{long}", "--out"),
+    ("study-out-4400-char-path", "study run demo --quick --out {d}/{deep}", "--out"),
+    ("study-report-garbage-store", "study report demo --out {d}/out_garbage", "--out"),
+    ("study-report-foreign-sqlite", "study report demo --out {d}/out_foreign", "--out"),
+    ("study-report-folder-as-store", "study report demo --out {d}/out_folder_store", "--out"),
+    ("study-report-other-study", "study report demo --out {d}/out_other_study", "--out"),
+    ("study-report-300-char-component", "study report demo --out {d}/{long}", "--out"),
+    ("reproduce-4400-char-path", "reproduce --quick --out {d}/{deep}", "--out"),
+    ("reproduce-seed-beyond-int64", "reproduce --quick --seed 99999999999999999999 --out {d}/out", "--seed"),
+    ("reproduce-workers-1000", "reproduce --quick --workers 1000 --out {d}/out", "--workers"),
+]
+CLI_CASES += HOSTILE_CASES
+
+
 def _argv(template: str, folder: Path) -> list[str]:
-    return [part.replace("{d}", str(folder)) for part in template.split()]
+    for name, make in LAZY_FILES.items():
+        if name in template:
+            make(folder / name)
+    return [part.replace("{d}", str(folder)).replace("{long}", "x" * 300).replace("{deep}", DEEP_PATH)
+            for part in template.split()]
 
 
-def _listing(folder: Path) -> set[str]:
-    return {str(p.relative_to(folder)) for p in folder.rglob("*")}
+def _listing(folder: Path) -> dict[str, str]:
+    """Every path under ``folder`` with a digest of its content: nothing created, nothing modified."""
+    import hashlib
+
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+            for p in folder.rglob("*")}
 
 
 @pytest.fixture
 def workdir(tmp_path, monkeypatch):
+    from sensorplan.studies import verify
+
     for name, text in FILES.items():
         (tmp_path / name).write_text(text)
     monkeypatch.chdir(tmp_path)
-    return tmp_path
+    checks = dict(verify._REGISTRY)
+    yield tmp_path
+    verify._REGISTRY.clear()  # a plugin's deliberately broken checks must not reach other tests
+    verify._REGISTRY.update(checks)
 
 
 def _assert_one_line_naming(field: str, code, out: str, err: str) -> None:
@@ -174,9 +400,10 @@ def _assert_one_line_naming(field: str, code, out: str, err: str) -> None:
 
 @pytest.mark.parametrize("argv, field", [c[1:] for c in CLI_CASES], ids=[c[0] for c in CLI_CASES])
 def test_cli_rejects(argv, field, workdir, capfd):
+    argv = _argv(argv, workdir)
     before = _listing(workdir)
     try:
-        code = cli.main(_argv(argv, workdir))
+        code = cli.main(argv)
     except SystemExit as exc:  # argparse usage errors
         code = exc.code
     out, err = capfd.readouterr()
@@ -191,7 +418,8 @@ SCRIPT_CASES = ["unicycle-obstacle-self-intersecting", "lq-indefinite-Q", "study
 def test_installed_script_rejects(case, workdir):
     """The same through the real entry point: exit code and stderr of a fresh process."""
     _, argv, field = next(c for c in CLI_CASES if c[0] == case)
-    proc = subprocess.run([sys.executable, "-m", "sensorplan.studies.cli", *_argv(argv, workdir)],
+    argv = _argv(argv, workdir)
+    proc = subprocess.run([sys.executable, "-m", "sensorplan.studies.cli", *argv],
                           capture_output=True, text=True, timeout=120, cwd=workdir)
     _assert_one_line_naming(field, proc.returncode, proc.stdout, proc.stderr)
     assert not (workdir / "out").exists()
