@@ -105,7 +105,8 @@ class Store:
         except sqlite3.Error as exc:
             if self._lock is not None:
                 self._lock.release()
-            raise InputError("--out", f"cannot open the results store {self.path}: {exc}") from None
+            raise InputError("--out", f"cannot open the results store {self.path}: {exc}; the rows it holds "
+                                      "are intact: fix that and rerun to resume") from None
 
     def close(self) -> None:
         self.conn.close()

@@ -516,3 +516,70 @@ def test_api_rejects(call, field):
 
 def test_corpus_size():
     assert len(CLI_CASES) + len(API_CASES) >= 30
+
+
+# ---------------------------------------------------------------- numeric failures: exit 3, valid JSON
+
+SOLVER_CASES = [
+    ("lq-x0-overflow-exact", "solve switched-lq --x0 1e300,-1e300 --json"),
+    ("lq-x0-overflow-sdre", "solve switched-lq --method sdre --x0 1e300,-1e300 --json"),
+    ("lq-x0-overflow-text", "solve switched-lq --x0 1e300,-1e300"),
+]
+
+
+@pytest.mark.parametrize("argv", [c[1] for c in SOLVER_CASES], ids=[c[0] for c in SOLVER_CASES])
+def test_non_finite_cost_is_a_solver_failure(argv, workdir, capfd):
+    """A cost of NaN or inf is a failure (exit 3, its status on one line), never a number; JSON stays JSON."""
+    code = cli.main(_argv(argv, workdir))
+    out, err = capfd.readouterr()
+    assert code == 3, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "non-finite cost" in lines[0] and "Traceback" not in err
+    if "--json" in argv:
+        result = json.loads(out, parse_constant=lambda name: pytest.fail(f"bare {name} in JSON"))
+        assert result["status"] == "non-finite cost"
+
+
+# ---------------------------------------------------------------- API boundary
+
+
+def _boundary_cases():
+    from sensorplan.models import validation
+    from sensorplan.models.switched import SwitchedLQ
+    from sensorplan.ocp.problem import OCP
+    from sensorplan.studies import engine, grid, scheduler, store, verify
+
+    demo = engine.load_study("demo")
+    lq = dict(GOOD_LQ)
+    return [
+        ("positive-int-beyond-int64", lambda: validation.positive_int("N", 10**30), "N"),
+        ("positive-int-inf", lambda: validation.positive_int("N", math.inf), "N"),
+        ("switched-lq-N-inf", lambda: SwitchedLQ.from_dict({**lq, "N": math.inf}), "N"),
+        ("switched-lq-N-huge", lambda: SwitchedLQ.from_dict({**lq, "N": 10**12}), "N"),
+        ("ocp-N-beyond-int64", lambda: OCP(N=10**30, T=1.0), "N"),
+        ("plan-seed-negative", lambda: engine.make_plan(demo, quick=True, seed=-1), "--seed"),
+        ("plan-seed-beyond-int64", lambda: engine.make_plan(demo, quick=True, seed=2**64), "--seed"),
+        ("plan-rows-over-limit", lambda: grid.check_size({"a": range(1000), "b": range(1000)}, 2, "grid"), "grid"),
+        ("axis-int-beyond-int64", lambda: grid.check_axis("a", [2**70], "grid"), "grid"),
+        ("verify-seed-negative", lambda: verify.run_checks(["x"], seed=-1), "seed"),
+        ("scheduler-tls", lambda: scheduler.parse_address("tls://127.0.0.1:8786"), "--scheduler"),
+        ("scheduler-no-port", lambda: scheduler.parse_address("tcp://127.0.0.1"), "--scheduler"),
+        ("path-component-300", lambda: validation.path_name("--out", "x" * 300), "--out"),
+        ("path-4400", lambda: validation.path_name("--out", DEEP_PATH), "--out"),
+        ("path-nul", lambda: validation.path_name("--out", "a\0b"), "--out"),
+        ("store-garbage", lambda: store.inspect(Path(__file__)), "--out"),
+    ]
+
+
+@pytest.mark.parametrize("case", _boundary_cases(), ids=lambda c: c[0])
+def test_api_boundary_rejects(case):
+    _, call, field = case
+    with pytest.raises(InputError) as info:
+        call()
+    assert info.value.field == field, f"field {info.value.field!r}, expected {field!r}: {info.value}"
+    assert "\n" not in str(info.value)
+
+
+def test_hostile_corpus_size():
+    """At least 60 hostile cases beside the original corpus (CLI, exit-3 and API)."""
+    assert len(HOSTILE_CASES) + len(SOLVER_CASES) + len(_boundary_cases()) >= 60
