@@ -29,7 +29,10 @@ def render() -> str:
     parts = ["# Command-line reference", "",
              "Generated from the parser by `python docs/make_cli_reference.py`; do not edit by hand.",
              "Exit codes: 0 success; 1 a check failed (or a claim, with `--strict`); 2 bad input or usage",
-             "(one line on stderr naming the field); 3 a solver failed (its status in the message or JSON).", ""]
+             "(one line on stderr naming the field), or an output that cannot be written (read-only folder,",
+             "full disk; the stored rows are kept); 3 a solver failed or returned a non-finite cost (its status",
+             "in the message or JSON); 130 interrupted (Ctrl-C: the rows stored are kept, rerun to resume).",
+             "No traceback is printed unless `--debug` is given (anywhere on the line).", ""]
     for parser in _subcommands(build_parser()):
         parts += [f"## `{parser.prog}`", "", "```text", parser.format_help().rstrip(), "```", ""]
     return "\n".join(parts)

@@ -383,6 +383,7 @@ def workdir(tmp_path, monkeypatch):
     for name, text in FILES.items():
         (tmp_path / name).write_text(text)
     monkeypatch.chdir(tmp_path)
+    verify.load_builtin_checks()
     checks = dict(verify._REGISTRY)
     yield tmp_path
     verify._REGISTRY.clear()  # a plugin's deliberately broken checks must not reach other tests
