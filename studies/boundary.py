@@ -17,6 +17,8 @@ command line (then the full one is printed as well).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import math
 import os
 import signal
@@ -126,7 +128,7 @@ def guarded(main, argv: list[str]) -> int:
     argv = [a for a in argv if a != "--debug"]
     _file_size_limit_as_error()
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _quiet_dask(debug):
             if not debug:  # numpy's overflow warnings: the failure itself is reported in one line
                 warnings.simplefilter("ignore", RuntimeWarning)
             return main(argv)
@@ -152,6 +154,18 @@ def guarded(main, argv: list[str]) -> int:
         message = " ".join(str(exc).split())[:300]
         return _fail(1, f"internal error: {type(exc).__name__}: {message} (rerun with --debug for the traceback)",
                      debug)
+
+
+@contextlib.contextmanager
+def _quiet_dask(debug: bool):
+    """Library logs off (dask logs a lost connection as tracebacks); the command reports in one line."""
+    if not debug:
+        logging.disable(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        if not debug:
+            logging.disable(logging.NOTSET)
 
 
 def _fail(code: int, line: str, debug: bool) -> int:

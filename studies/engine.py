@@ -14,6 +14,7 @@ serial run: every row's seed is a function of (study, point, replicate) only.
 """
 from __future__ import annotations
 
+import asyncio
 import importlib
 import hashlib
 import importlib.util
@@ -392,6 +393,10 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
             for task, record in _results(plan.study, todo, client):
                 _put(store, task, record)
                 progress.update(record["status"] == "ok")
+        except SchedulerLost as exc:
+            kept = len(store.statuses(plan.study.name))
+            raise InputError("--scheduler", f"lost the Dask scheduler ({exc}): {kept} rows stored in {folder}; "
+                                            "rerun to resume") from None
         finally:
             progress.close()
         wall = time.perf_counter() - start
@@ -418,6 +423,26 @@ def _put(store, task, record) -> None:
             kept = "the committed"
         raise InputError("--out", f"cannot write {store.path}: {exc}; {kept} rows stored are intact: "
                                   "free space and rerun to resume") from None
+
+
+class SchedulerLost(Exception):
+    """The Dask scheduler went away (killed, network lost) during a sweep."""
+
+
+def _dask_record(study_name: str, future) -> dict:
+    """The record of a finished future; a stop (interrupt, lost scheduler) raises instead."""
+    if future.status == "cancelled":
+        raise SchedulerLost("the scheduler cancelled the work")
+    if future.status == "error":
+        exc = future.exception()
+        if isinstance(exc, KeyboardInterrupt):
+            raise Interrupted("interrupted on a worker")
+        return {"study": study_name, "status": "failed", "metrics": {}, "arrays": None,
+                "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None}
+    record = future.result()
+    if record["status"] == "interrupted":
+        raise Interrupted(f"interrupted on a worker: {record['error']}")
+    return record
 
 
 def _results(study: Study, todo: list, client):
@@ -456,22 +481,12 @@ def _results(study: Study, todo: list, client):
     try:
         for future in completed:
             task = futures.pop(future)
-            if future.status == "cancelled":
-                raise InputError("--scheduler", "the Dask scheduler cancelled the work (lost connection?); "
-                                                "rerun to resume")
-            if future.status == "error" and isinstance(future.exception(), KeyboardInterrupt):
-                raise Interrupted("interrupted on a worker")
-            if future.status == "error":
-                exc = future.exception()
-                record = {"study": study.name, "status": "failed", "metrics": {}, "arrays": None,
-                          "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None}
-            else:
-                record = future.result()
-                if record["status"] == "interrupted":
-                    raise Interrupted(f"interrupted on a worker: {record['error']}")
+            record = _dask_record(study.name, future)
             future.release()
             submit_next()
             yield task, record
+    except (asyncio.CancelledError, OSError, TimeoutError) as exc:
+        raise SchedulerLost(describe_error(exc)) from None
     finally:
         for future in futures:
             future.cancel()
