@@ -32,8 +32,6 @@ from pathlib import Path
 from sensorplan.models.errors import InputError, SolverError
 
 MAX_SEED = 2**63 - 1
-MEMORY_PER_WORKER = 256 * 2**20  # bytes a Dask worker process with CasADi takes at least
-WORKERS_PER_CORE = 4
 
 
 # ------------------------------------------------------------ argparse types
@@ -56,22 +54,14 @@ def replicates(text: str) -> int:
 
 
 def workers(text: str) -> int:
-    """``--workers``: from 1 to what this machine can run (:func:`max_workers`)."""
+    """``--workers``: from 1 to what this machine can run (:func:`.cluster.max_workers`)."""
+    from sensorplan.studies import cluster
+
     value = _integer(text)
-    limit = max_workers()
-    if not 1 <= value <= limit:
-        raise argparse.ArgumentTypeError(
-            f"must be from 1 to {limit} on this machine ({os.cpu_count()} cores, "
-            f"{WORKERS_PER_CORE} workers per core at most, {MEMORY_PER_WORKER >> 20} MB each), got {_short(text)}")
-    return value
-
-
-def max_workers() -> int:
-    """Local worker processes this machine can hold: per core and by available memory."""
-    import psutil
-
-    by_memory = psutil.virtual_memory().available // MEMORY_PER_WORKER
-    return int(max(1, min(WORKERS_PER_CORE * (os.cpu_count() or 1), by_memory)))
+    try:
+        return cluster.check_workers(value)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.message) from None
 
 
 def _integer(text: str) -> int:

@@ -94,10 +94,10 @@ def list_studies(args) -> dict:
 def run_study(args) -> dict:
     from sensorplan.studies import engine, report
 
-    from sensorplan.studies import scheduler
+    from sensorplan.studies import cluster
 
     if args.scheduler:
-        scheduler.parse_address(args.scheduler)
+        cluster.parse_address(args.scheduler)
     study = engine.load_study(args.name)
     plan = engine.make_plan(study, quick=args.quick, set_items=args.set_items, config=args.config,
                             seed=args.seed, replicates=args.replicates)

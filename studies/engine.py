@@ -297,15 +297,13 @@ def connect(workers: int | None = None, scheduler: str | None = None):
         raise InputError("--workers", "give either --workers or --scheduler, not both")
     from dask.distributed import Client, LocalCluster
 
-    if scheduler is not None:
-        from sensorplan.studies import scheduler as schedulers
+    from sensorplan.studies import cluster
 
-        return schedulers.connect(scheduler)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError("--workers", f"must be a positive integer, got {workers!r}")
-    cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                           dashboard_address=None, silence_logs=40)
-    return Client(cluster)
+    if scheduler is not None:
+        return cluster.connect(scheduler)
+    local = LocalCluster(n_workers=cluster.check_workers(workers), processes=True, threads_per_worker=1,
+                         dashboard_address=None, silence_logs=40)
+    return Client(local)
 
 
 def close(client) -> None:

@@ -548,7 +548,7 @@ def _boundary_cases():
     from sensorplan.models import validation
     from sensorplan.models.switched import SwitchedLQ
     from sensorplan.ocp.problem import OCP
-    from sensorplan.studies import engine, grid, scheduler, store, verify
+    from sensorplan.studies import cluster, engine, grid, store, verify
 
     demo = engine.load_study("demo")
     lq = dict(GOOD_LQ)
@@ -563,8 +563,8 @@ def _boundary_cases():
         ("plan-rows-over-limit", lambda: grid.check_size({"a": range(1000), "b": range(1000)}, 2, "grid"), "grid"),
         ("axis-int-beyond-int64", lambda: grid.check_axis("a", [2**70], "grid"), "grid"),
         ("verify-seed-negative", lambda: verify.run_checks(["x"], seed=-1), "seed"),
-        ("scheduler-tls", lambda: scheduler.parse_address("tls://127.0.0.1:8786"), "--scheduler"),
-        ("scheduler-no-port", lambda: scheduler.parse_address("tcp://127.0.0.1"), "--scheduler"),
+        ("scheduler-tls", lambda: cluster.parse_address("tls://127.0.0.1:8786"), "--scheduler"),
+        ("scheduler-no-port", lambda: cluster.parse_address("tcp://127.0.0.1"), "--scheduler"),
         ("path-component-300", lambda: validation.path_name("--out", "x" * 300), "--out"),
         ("path-4400", lambda: validation.path_name("--out", DEEP_PATH), "--out"),
         ("path-nul", lambda: validation.path_name("--out", "a\0b"), "--out"),
@@ -584,3 +584,12 @@ def test_api_boundary_rejects(case):
 def test_hostile_corpus_size():
     """At least 60 hostile cases beside the original corpus (CLI, exit-3 and API)."""
     assert len(HOSTILE_CASES) + len(SOLVER_CASES) + len(_boundary_cases()) >= 60
+
+
+def test_corpus_peak_memory_below_2_gb():
+    """Run last in this file: no input of the corpus took this process (or a child) above 2 GB."""
+    import resource
+
+    peak_kb = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+                  resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+    assert peak_kb < 2 * 2**20, f"peak resident memory {peak_kb / 2**20:.2f} GB"

@@ -22,7 +22,7 @@ import pytest
 
 from sensorplan.models.errors import INTERRUPT_STATUSES, InputError
 from sensorplan.studies import engine
-from sensorplan.studies import scheduler as schedulers
+from sensorplan.studies import cluster
 from sensorplan.studies import store as stores
 
 SLOW_ROWS = ["omega=1,2,3,5", "damping=0.1,0.5", "delay_s=0.15"]  # 8 points x 2 replicates, ~0.15 s a row
@@ -175,6 +175,40 @@ def test_full_disk_keeps_the_committed_rows_and_resumes(disk, toy, toy_path, tmp
     assert same_table(reference.frame, pd.read_parquet(copy / "results.parquet"))
 
 
+def _read_only_folder(path):
+    """Make ``path`` read-only: a read-only tmpfs remount as root (permissions do not bind root), else chmod."""
+    if os.geteuid() != 0:
+        path.chmod(0o555)
+        return True
+    done = subprocess.run(["mount", "-o", "remount,ro", str(path)], capture_output=True)
+    return done.returncode == 0
+
+
+def test_read_only_out_is_one_line_for_run_and_report(toy_path, tmp_path, cli_exe):
+    folder = tmp_path / "ro"
+    mounted = os.geteuid() == 0
+    if mounted and not _small_tmpfs(folder, "4m"):
+        pytest.skip("mounting a tmpfs is not permitted here")
+    try:
+        first = subprocess.run(_command(cli_exe, toy_path, folder, (), "--quick"), capture_output=True, text=True,
+                               timeout=240)
+        assert first.returncode == 0, first.stderr
+        if not _read_only_folder(folder):
+            pytest.skip("cannot make the folder read-only")
+        before = sorted(os.listdir(folder))
+        for command in (_command(cli_exe, toy_path, folder, (), "--quick"),
+                        [cli_exe, "study", "report", str(toy_path), "--out", str(folder)]):
+            done = subprocess.run(command, capture_output=True, text=True, timeout=240)
+            line = _one_line(done.stderr)
+            assert done.returncode == 2 and "--out" in line, line
+        assert sorted(os.listdir(folder)) == before
+    finally:
+        if mounted:
+            subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+        elif folder.exists():
+            folder.chmod(0o755)
+
+
 # ---------------------------------------------------------------- concurrency
 
 
@@ -262,9 +296,38 @@ def test_a_silent_listener_fails_within_30_s(toy_path, tmp_path, cli_exe):
 def test_a_scheduler_without_workers_is_named_after_the_stated_wait(monkeypatch, capsys):
     from dask.distributed import LocalCluster
 
-    monkeypatch.setattr(schedulers, "WORKER_WAIT_S", 1.0)
-    with LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cluster:
+    monkeypatch.setattr(cluster, "WORKER_WAIT_S", 1.0)
+    with LocalCluster(n_workers=0, processes=True, dashboard_address=None) as empty:
         with pytest.raises(InputError, match="has no worker after 1 s") as info:
-            schedulers.connect(cluster.scheduler_address)
+            cluster.connect(empty.scheduler_address)
     assert info.value.field == "--scheduler"
     assert "waiting up to 1 s" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_killed_scheduler_ends_the_sweep_in_one_line(toy_path, tmp_path, cli_exe, stored_rows):
+    """SIGKILL the scheduler mid-sweep: one line naming --scheduler and the stored rows, exit 2."""
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = subprocess.Popen([*dask, "--port", str(port), "--no-dashboard"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        time.sleep(5)
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        folder = tmp_path / "out"
+        run = subprocess.Popen(_command(cli_exe, toy_path, folder, SLOW_ROWS, "--scheduler", address),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _wait_for_rows(stored_rows, folder, 2, run)
+        scheduler.kill()
+        run.wait(timeout=60)
+        line = _one_line(run.stderr.read())
+        assert run.returncode == 2 and "--scheduler" in line and "rows stored" in line, line
+    finally:
+        for process in (worker, scheduler):
+            if process is not None and process.poll() is None:
+                process.kill()

@@ -1,4 +1,4 @@
-"""Connecting to a user's Dask scheduler (``--scheduler tcp://host:port``) with time limits.
+"""Where a sweep runs: how many local workers fit, and a user's Dask scheduler reached with time limits.
 
 Before dask's client is created, :func:`probe` opens a plain TCP connection
 and reads the first bytes the scheduler sends (a Dask server speaks first: its
@@ -12,6 +12,7 @@ ucx-py package, neither of which the command line takes.
 """
 from __future__ import annotations
 
+import os
 import socket
 import struct
 import sys
@@ -23,6 +24,29 @@ ANSWER_TIMEOUT_S = 5.0
 WORKER_WAIT_S = 30.0
 MAX_HANDSHAKE_BYTES = 2**20
 FIELD = "--scheduler"
+MEMORY_PER_WORKER = 256 * 2**20  # bytes a local Dask worker process with CasADi takes at least
+WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    """Local worker processes this machine can hold: per core and by available memory."""
+    import psutil
+
+    by_memory = psutil.virtual_memory().available // MEMORY_PER_WORKER
+    return int(max(1, min(WORKERS_PER_CORE * (os.cpu_count() or 1), by_memory)))
+
+
+def check_workers(workers) -> int:
+    """``workers`` local processes, refused (InputError naming ``--workers``) beyond :func:`max_workers`."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError("--workers", f"must be a positive integer, got {workers!r}")
+    limit = max_workers()
+    if workers > limit:
+        shown = workers if workers < 10**12 else f"{workers:.3g}"
+        raise InputError("--workers", f"must be from 1 to {limit} on this machine ({os.cpu_count()} cores, at most "
+                                      f"{WORKERS_PER_CORE} per core and {MEMORY_PER_WORKER >> 20} MB of available "
+                                      f"memory each), got {shown}")
+    return workers
 
 
 def parse_address(address: str) -> tuple[str, int]:
