@@ -113,7 +113,7 @@ def check_solution(args, result) -> None:
 
 
 def guarded(main, argv: list[str]) -> int:
-    """Run ``main(argv)`` (``--debug`` removed from ``argv``) and map every failure to an exit code."""
+    """Run ``main(argv, debug)`` (``--debug`` removed from ``argv``) and map every failure to an exit code."""
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
     _file_size_limit_as_error()
@@ -121,11 +121,11 @@ def guarded(main, argv: list[str]) -> int:
         with warnings.catch_warnings(), _quiet_dask(debug):
             if not debug:  # numpy's overflow warnings: the failure itself is reported in one line
                 warnings.simplefilter("ignore", RuntimeWarning)
-            return main(argv)
+            return main(argv, debug)
     except SystemExit as exc:  # argparse
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except KeyboardInterrupt as exc:
-        _with_sigint_ignored(lambda: _say(_interrupt_line(exc, argv), debug))
+        _with_sigint_ignored(lambda: report_failure(_interrupt_line(exc, argv), debug))
         return 130
     except InputError as exc:
         return _fail(2, f"error: {exc}", debug)
@@ -159,11 +159,12 @@ def _quiet_dask(debug: bool):
 
 
 def _fail(code: int, line: str, debug: bool) -> int:
-    _say(line, debug)
+    report_failure(line, debug)
     return code
 
 
-def _say(line: str, debug: bool) -> None:
+def report_failure(line: str, debug: bool) -> None:
+    """``sensorplan: LINE`` on stderr, after the traceback of the exception being handled with ``debug``."""
     if debug:
         traceback.print_exc()
     print(f"sensorplan: {line}", file=sys.stderr, flush=True)

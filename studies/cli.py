@@ -16,7 +16,7 @@ import pkgutil
 import sys
 from importlib import metadata
 
-from sensorplan.models.errors import CheckFailed, InputError, SolverError
+from sensorplan.models.errors import CheckFailed, SolverError
 from sensorplan.studies import boundary
 
 
@@ -130,27 +130,23 @@ def main(argv=None) -> int:
     return boundary.guarded(_main, sys.argv[1:] if argv is None else [str(a) for a in argv])
 
 
-def _main(argv) -> int:
+def _main(argv, debug: bool) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     as_json = getattr(args, "json", False)
     status = 0
-    with _native_stdout_to_stderr() as out:
+    with _native_stdout_to_stderr() as out, out:
         try:
             result = args.handler(args)
             boundary.check_solution(args, result)
-        except InputError as exc:
-            print(f"sensorplan: error: {exc}", file=sys.stderr)
-            return 2
         except SolverError as exc:
-            print(f"sensorplan: solver failed: {exc}", file=sys.stderr)
+            boundary.report_failure(f"solver failed: {exc}", debug)
             result, status = {"status": exc.status, "solver": exc.solver, "error": str(exc)}, 3
         except CheckFailed as exc:
             result, status = exc.args[0], 1
-        with out:
-            if result is not None:
-                out.write((json.dumps(boundary.finite_json(result), default=_json_default, allow_nan=False)
-                           if as_json else _format_text(result)) + "\n")
+        if result is not None:
+            out.write((json.dumps(boundary.finite_json(result), default=_json_default, allow_nan=False)
+                       if as_json else _format_text(result)) + "\n")
     return status
 
 

@@ -7,6 +7,7 @@ from typing import Sequence
 import numpy as np
 
 from sensorplan.studies.claims import t_interval
+from sensorplan.studies.store import atomic_write
 
 
 def pyplot():
@@ -20,10 +21,13 @@ def pyplot():
 
 
 def save_figure(fig, folder, filename: str, dpi: int = 120) -> Path:
-    """Write ``fig`` as ``folder/filename`` (PNG, tight bounding box), close it, return the path."""
+    """Write ``fig`` as ``folder/filename`` (PNG, tight bounding box, atomically), close it, return the path."""
     path = Path(folder) / filename
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    pyplot().close(fig)
+    try:
+        atomic_write(path, lambda temporary: fig.savefig(temporary, format=path.suffix.lstrip(".") or "png",
+                                                         dpi=dpi, bbox_inches="tight"))
+    finally:
+        pyplot().close(fig)
     return path
 
 

@@ -593,3 +593,11 @@ def test_corpus_peak_memory_below_2_gb():
     peak_kb = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
                   resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
     assert peak_kb < 2 * 2**20, f"peak resident memory {peak_kb / 2**20:.2f} GB"
+
+
+def test_debug_prints_the_full_traceback(workdir, capfd):
+    """``--debug`` anywhere on the line: the same exit code and last line, after the full traceback."""
+    code = cli.main(["solve", "switched-lq", "--problem", str(workdir / "lq_indefinite_Q.json"), "--debug"])
+    _, err = capfd.readouterr()
+    assert code == 2 and "Traceback (most recent call last)" in err
+    assert err.strip().splitlines()[-1].startswith("sensorplan: error: Q[1]")

@@ -25,7 +25,7 @@ from sensorplan.studies import engine
 from sensorplan.studies import cluster
 from sensorplan.studies import store as stores
 
-SLOW_ROWS = ["omega=1,2,3,5", "damping=0.1,0.5", "delay_s=0.15"]  # 8 points x 2 replicates, ~0.15 s a row
+SLOW_ROWS = ["omega=1,2,3,5", "damping=0.1,0.5", "delay_s=0.3"]  # 8 points x 2 replicates, ~0.3 s a row
 
 
 def _command(cli_exe, study, folder, items=(), *extra):
@@ -101,6 +101,7 @@ def test_sigint_between_rows_stops_within_seconds_and_resumes(toy, toy_path, tmp
     command = _command(cli_exe, toy_path, folder, SLOW_ROWS)
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_rows(stored_rows, folder, 3, process)
+    assert process.poll() is None, "the sweep ended before it was interrupted"
     elapsed = _interrupt(process)
     line = _one_line(process.stderr.read())
     kept = stored_rows(folder)
