@@ -638,7 +638,7 @@ class OCP:
         w0 = self._initial_guess(guess, nlp)
         silence = _native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
         start = time.perf_counter()
-        with silence, native_solve():
+        with silence, native_solve(solver):
             result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg,
                               **_multipliers(guess, nlp))
         solve_s = time.perf_counter() - start

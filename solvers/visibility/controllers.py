@@ -36,7 +36,7 @@ from sensorplan.models.detection import (
 from sensorplan.models.errors import SolverError
 from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition, wrap_angle
 from sensorplan.models.unicycle import discrete_rhs
-from sensorplan.ocp.interrupts import raise_if_interrupted
+from sensorplan.ocp.interrupts import native_solve, raise_if_interrupted
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,8 @@ class OneStepNLP:
         prm = self.params
         p = np.concatenate([situation.robot, situation.mean, np.asarray(situation.cov).ravel(order="F"),
                             [prm.alpha, prm.gamma]])
-        result = self.solver(x0=u0, p=p, lbx=[-prm.v_max, -prm.w_max], ubx=[prm.v_max, prm.w_max])
+        with native_solve("ipopt"):
+            result = self.solver(x0=u0, p=p, lbx=[-prm.v_max, -prm.w_max], ubx=[prm.v_max, prm.w_max])
         stats = self.solver.stats()
         raise_if_interrupted("ipopt", stats.get("return_status"))
         if not stats["success"]:
