@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.unicycle import discrete_rhs
 
 NQ = 7
@@ -139,11 +140,6 @@ def range_bearing_jacobian_closed_form(robot, point) -> np.ndarray:
     rho = math.sqrt(rho2)
     return np.array([[-dx / rho, -dy / rho, 0.0, dx / rho, dy / rho],
                      [dy / rho2, -dx / rho2, -1.0, -dy / rho2, dx / rho2]])
-
-
-def wrap_angle(angle):
-    """Wrap to [-pi, pi)."""
-    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def in_fov(robot, points, alpha: float, gamma: float) -> np.ndarray:

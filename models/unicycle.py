@@ -161,8 +161,10 @@ def discrete_jacobians_closed_form(q, u, dt):
 class Bounds:
     """Actuator and speed limits of the second-order unicycle, section 5.1 by default.
 
-    The print states strict bounds (``|a| < 5``); an optimiser needs closed
-    sets, so the toolkit imposes ``|a| <= a_max`` and so on.
+    ``|a| <= a_max`` (m/s^2), ``|v| <= v_max`` (m/s), ``|w| <= w_max`` (rad/s). The print
+    states strict bounds (``|a| < 5``); an optimiser needs closed sets, so the toolkit
+    imposes the closed ones. ``inf`` removes a bound; :meth:`none` removes all three
+    (the setting of the stability proof of the IP controller).
     """
 
     a_max: float = A_MAX  #: m/s^2
@@ -172,5 +174,10 @@ class Bounds:
     def __post_init__(self):
         for name in ("a_max", "v_max", "w_max"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise InputError(f"bounds.{name}", f"expected a positive number, got {value!r}")
+            if not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
+                raise InputError(f"bounds.{name}", f"expected a positive number or inf, got {value!r}")
+
+    @staticmethod
+    def none() -> "Bounds":
+        """No bounds at all."""
+        return Bounds(math.inf, math.inf, math.inf)

@@ -56,6 +56,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from sensorplan.models import unicycle
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.integrators import rk4
 from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.validation import as_array, positive_int
@@ -129,15 +130,10 @@ def substep_states(x, u, h, substeps: int) -> list:
     return states
 
 
-def min_time_ocp(N: int = N_DEFAULT, bounds: unicycle.Bounds = unicycle.Bounds(), obstacles=(),
-                 clearance: float = 0.0, sharpness: float = SHARPNESS, substeps: int = SUBSTEPS) -> OCP:
-    """Build the minimum-time OCP; ``start`` and ``goal`` are its parameters (one build, many solves)."""
-    return _build(positive_int("N", N), bounds, tuple(shapely.to_wkb(o) for o in _obstacles(obstacles)),
-                  _clearance(clearance), float(sharpness), positive_int("substeps", substeps))
-
-
 def _build(N, bounds, obstacles_wkb, clearance, sharpness, substeps, between: bool = True) -> OCP:
-    """The OCP; ``between=False`` checks the keep-out at the nodes only, without margin (a warm-start stage)."""
+    """The minimum-time OCP; ``start`` and ``goal`` are its parameters (one build, many solves).
+
+    ``between=False`` checks the keep-out at the nodes only, without margin (a warm-start stage)."""
     ocp = OCP(N=N, T=FreeTime(guess=10.0, lb=1e-2, ub=1e4))
     x = ocp.state("x", unicycle.NX)
     u = ocp.control("u", unicycle.NU)
@@ -192,7 +188,7 @@ def polyline_guess(waypoints, start_heading: float, goal_heading: float, N: int,
         along = np.full(N + 1, start_heading)
     heading = np.unwrap(np.concatenate([[start_heading], along[1:-1]]))
     last = heading[-1] if N > 1 else start_heading
-    end = last + _wrap(goal_heading - last)
+    end = last + wrap_angle(goal_heading - last)
     heading = np.concatenate([heading, [end]])
     turn = float(np.sum(np.abs(np.diff(heading))))
     T = max(length / (0.75 * bounds.v_max) + turn / bounds.w_max, 1.0)
@@ -318,7 +314,3 @@ def _clearance(value) -> float:
     if not math.isfinite(value) or value < 0:
         raise InputError("clearance", f"expected a non-negative distance, got {value}")
     return value
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi

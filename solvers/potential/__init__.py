@@ -5,7 +5,7 @@ reviewed baselines (:mod:`.baselines`).
 """
 from . import baselines
 from .controller import (
-    Gains, Bounds, wrap, alpha_of_gradient, alpha_dot_expression, alpha_dot_closed_form,
+    Gains, alpha_of_gradient, alpha_dot_expression, alpha_dot_closed_form,
     ClosedLoop, closed_loop, team_step, TeamStepper, closed_loop_for, ObstacleSlots,
     TargetFinder, Trajectory, goals_from, pack_dilated, pack_points, yield_clearances,
     simulate, simulate_team)
@@ -22,7 +22,7 @@ from .treasure_hunt import (
     run_method)
 
 __all__ = [
-    'baselines', 'Gains', 'Bounds', 'wrap', 'alpha_of_gradient', 'alpha_dot_expression',
+    'baselines', 'Gains', 'alpha_of_gradient', 'alpha_dot_expression',
     'alpha_dot_closed_form', 'ClosedLoop', 'closed_loop', 'team_step', 'TeamStepper',
     'closed_loop_for', 'ObstacleSlots', 'TargetFinder', 'Trajectory', 'goals_from',
     'pack_dilated', 'pack_points', 'yield_clearances', 'simulate', 'simulate_team', 'Settling',

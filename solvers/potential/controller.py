@@ -36,8 +36,10 @@ import numpy as np
 from shapely import Point
 
 from sensorplan.models import unicycle
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.geometry import Robot, TargetGoal, Workspace, dilated_c_target, in_c_target, target_goal
+from sensorplan.models.integrators import rk4
 from sensorplan.models.potential import (PotentialParameters, classical_potential, convex_polygon_distance2,
                                          pack_convex_polygon, pack_obstacles, potential_from_distances,
                                          slot_distances, target_factor)
@@ -75,27 +77,6 @@ class Gains:
     def dilation_margin(self, radius: float) -> float:
         """``C`` of (4.26) for an inscribed circle of radius ``r_i`` (m): ``max(kappa r_i, r_i - epsilon)``."""
         return max(self.dilation * radius, radius - self.epsilon)
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """Bounds of 5.1: ``|a| < a_max`` (m/s^2), ``|v| < v_max`` (m/s), ``|w| < w_max`` (rad/s).
-
-    ``Bounds.none()`` removes them (the setting of the stability proof).
-    """
-
-    a_max: float = unicycle.A_MAX
-    v_max: float = unicycle.V_MAX
-    w_max: float = unicycle.W_MAX
-
-    @staticmethod
-    def none() -> "Bounds":
-        return Bounds(np.inf, np.inf, np.inf)
-
-
-def wrap(angle):
-    """Angle wrapped to (-pi, pi] (symbolic or numeric)."""
-    return ca.atan2(ca.sin(angle), ca.cos(angle))
 
 
 def alpha_of_gradient(g):
@@ -161,12 +142,12 @@ class ClosedLoop:
     robot: Robot
     params: PotentialParameters
     gains: Gains
-    bounds: Bounds
+    bounds: unicycle.Bounds
 
 
 @lru_cache(maxsize=32)
 def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParameters = PotentialParameters(),
-                gains: Gains = Gains(), bounds: Bounds = Bounds(), n_others: int = 0, n_slots: int = 5,
+                gains: Gains = Gains(), bounds: unicycle.Bounds = unicycle.Bounds(), n_others: int = 0, n_slots: int = 5,
                 n_vertices: int = 6, kind: str = "information", n_dilated: int = 10) -> ClosedLoop:
     """Build (and cache) the switched closed loop (4.22)-(4.27) for ``n_targets`` targets.
 
@@ -229,8 +210,8 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     xdot, ydot = v * ca.cos(theta), v * ca.sin(theta)
     alpha = alpha_of_gradient(gx)
     alpha_dot = alpha_dot_expression(gx, Hx, xdot, ydot)
-    e_far = wrap(alpha - theta)
-    e_near = wrap(beta_near - theta)
+    e_far = wrap_angle(alpha - theta)
+    e_near = wrap_angle(beta_near - theta)
     a = ca.if_else(near, -gains.kp * ca.dot(S, g_near), -ca.dot(S, g)) - gains.k1 * v
     w = ca.if_else(near, gains.k0 * e_near, alpha_dot + gains.k0 * e_far)
     a = _clip(a, bounds.a_max)
@@ -255,12 +236,7 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     # (zero-order hold) while RK4 integrates the unicycle over dt
     dt = ca.SX.sym("dt")
     u_hold = ca.SX.sym("u", 2)
-    f = lambda z: unicycle.ode_rhs(z, u_hold)
-    k1 = f(chi)
-    k2 = f(chi + dt / 2 * k1)
-    k3 = f(chi + dt / 2 * k2)
-    k4 = f(chi + dt * k3)
-    nxt = chi + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    nxt, _ = rk4(lambda z, t: (unicycle.ode_rhs(z, u_hold), 0), chi, dt)
     nxt[3] = _clip(nxt[3], bounds.v_max)
     plant = ca.Function("unicycle_rk4", [chi, u_hold, dt], [nxt])
     outs = rhs(chi, *params_in)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.errors import SolverError
 from sensorplan.models.geometry import Workspace
 from sensorplan.ocp.unicycle import solve_min_time
@@ -41,7 +42,7 @@ def compare_with_ocp(loop: ClosedLoop, workspace: Workspace, chi0, t_final: floa
     """IP time and path length to the goal pose vs the minimum-time OCP (single target)."""
     xi, beta = goals_from(workspace, loop.robot, chi0[:2])
     tr = simulate(loop, workspace, chi0, t_final=t_final, xi=xi, beta=beta, measure=False)
-    err = np.abs(np.angle(np.exp(1j * (beta[0] - tr.chi[:, 2]))))
+    err = np.abs(wrap_angle(beta[0] - tr.chi[:, 2]))
     done = np.flatnonzero((tr.mode > 0) & (err <= heading_tol))
     if done.size == 0:
         raise SolverError("ip_controller", "goal_not_reached", f"not at the goal pose within {t_final} s")
@@ -51,7 +52,7 @@ def compare_with_ocp(loop: ClosedLoop, workspace: Workspace, chi0, t_final: floa
     # two starts (IPOPT finds local optima): the straight line, and the IP trajectory itself
     s = np.linspace(0.0, tr.t[k], N + 1)
     x_guess = np.column_stack([np.interp(s, tr.t[:k + 1], tr.chi[:k + 1, j]) for j in range(4)])
-    x_guess[-1] = np.r_[goal[:2], tr.chi[k, 2] + np.angle(np.exp(1j * (goal[2] - tr.chi[k, 2]))), 0.0]
+    x_guess[-1] = np.r_[goal[:2], tr.chi[k, 2] + wrap_angle(goal[2] - tr.chi[k, 2]), 0.0]
     u_guess = np.column_stack([np.interp(s[:-1], tr.t[:k + 1], tr.u[:k + 1, j]) for j in range(2)])
     candidates = []
     for guess in (None, {"x": x_guess, "u": u_guess, "T": float(tr.t[k])}):

@@ -34,7 +34,8 @@ from sensorplan.models.detection import (
     DEFAULT_NODES, DEFAULT_PANELS, detection_probability_expr, detection_value_and_boundary_gradient_expr,
     required_panels)
 from sensorplan.models.errors import SolverError
-from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition, wrap_angle
+from sensorplan.models.angles import wrap_angle
+from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition
 from sensorplan.models.unicycle import discrete_rhs
 
 

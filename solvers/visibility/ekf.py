@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.tracking import (
     NQ, TARGET, TrackingParameters, joint_motion, landmark_measurement, target_measurement,
-    target_noise, wrap_angle)
+    target_noise)
 
 
 @dataclass(frozen=True)

@@ -20,9 +20,10 @@ from typing import Callable
 
 import numpy as np
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.tracking import (
     TrackingParameters, in_fov, landmark_grid, sample_odometry, sample_range_bearing, target_noise,
-    target_transition, wrap_angle)
+    target_transition)
 from sensorplan.solvers.visibility.ekf import Belief, nees, predict, update
 from sensorplan.solvers.visibility.controllers import Situation, situation_from_belief
 

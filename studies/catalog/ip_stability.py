@@ -14,10 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.geometry import Robot, in_c_target
 from sensorplan.models.potential import PotentialParameters
-from sensorplan.solvers.potential.controller import (
-    Bounds, ClosedLoop, Gains, closed_loop, goals_from, simulate)
+from sensorplan.models.unicycle import Bounds
+from sensorplan.solvers.potential.controller import ClosedLoop, Gains, closed_loop, goals_from, simulate
 from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
@@ -46,7 +47,7 @@ def run(point, seed):
     near = np.flatnonzero(tr.mode > 0)
     reached = bool(near.size)
     k = int(near[0]) if reached else len(tr.t) - 1
-    heading_error = float(abs(np.angle(np.exp(1j * (beta[0] - tr.chi[-1, 2])))))
+    heading_error = float(abs(wrap_angle(beta[0] - tr.chi[-1, 2])))
     return {
         "reached": reached,
         "t_eps": float(tr.t[k]) if reached else float("nan"),

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sensorplan.models.angles import wrap_angle
+
 from sensorplan.solvers.potential.controller import ObstacleSlots, alpha_dot_closed_form, closed_loop
 from sensorplan.studies.checks.potential import collision_free_point, random_scene
 from sensorplan.studies.verify import CheckResult, register_check
@@ -41,7 +43,7 @@ def check_alpha_dot(rng: np.random.Generator, n_points: int = 1000, n_scenes: in
             ad = float(out[5])
             heading = np.r_[np.cos(chi[2]), np.sin(chi[2]), 0, 0]  # unit step, times v below
             alpha = lambda s: float(loop.derivatives(chi + s * heading, xi, V, active, others, packed, size)[3])
-            central = lambda h: float(np.angle(np.exp(1j * (alpha(h) - alpha(-h))))) / (2 * h)
+            central = lambda h: float(wrap_angle(alpha(h) - alpha(-h))) / (2 * h)
             fd = chi[3] * (4 * central(2.5e-5) - central(5e-5)) / 3  # Richardson, O(h^4)
             scale = max(abs(ad), abs(chi[3]) * np.linalg.norm(H, 2) / np.linalg.norm(g), 1e-12)
             err = max(abs(closed - ad), abs(fd - ad))

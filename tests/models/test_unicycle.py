@@ -51,5 +51,8 @@ def test_bounds_of_section_5_1_and_their_validation():
     assert (unicycle.A_MAX, unicycle.V_MAX, unicycle.W_MAX) == (5.0, 2.0, np.pi / 10)
     with pytest.raises(InputError, match="bounds.v_max"):
         unicycle.Bounds(v_max=-1.0)
+    with pytest.raises(InputError, match="bounds.a_max"):
+        unicycle.Bounds(a_max=float("nan"))
+    assert unicycle.Bounds.none() == unicycle.Bounds(np.inf, np.inf, np.inf)
     with pytest.raises(InputError, match="substeps"):
         unicycle.rk4_step(0)

@@ -8,7 +8,8 @@ from shapely import Point
 from sensorplan.models import geometry as geo
 from sensorplan.models.errors import InputError
 from sensorplan.models.potential import PotentialParameters, convex_polygon_distance, pack_convex_polygon
-from sensorplan.solvers.potential.controller import Bounds, Gains, closed_loop, simulate
+from sensorplan.models.unicycle import Bounds
+from sensorplan.solvers.potential.controller import Gains, closed_loop, simulate
 from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies.checks import dilation
 from sensorplan.studies.checks.potential import normwise

@@ -2,11 +2,13 @@
 import numpy as np
 import pytest
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot, in_c_target
 from sensorplan.models.potential import PotentialParameters
+from sensorplan.models.unicycle import Bounds
 from sensorplan.solvers.potential.controller import (
-    Bounds, Gains, ObstacleSlots, closed_loop, closed_loop_for, goals_from, simulate, simulate_team)
+    Gains, ObstacleSlots, closed_loop, closed_loop_for, goals_from, simulate, simulate_team)
 from sensorplan.solvers.potential.scenarios import narrow_passage, single_target, start_around
 from sensorplan.studies.verify import run_checks
 
@@ -49,8 +51,7 @@ def test_lyapunov_derivative_nonpositive_under_assumptions():
         empty = ObstacleSlots(ws, loop).empty
         alpha = np.array([float(loop.derivatives(c, xi, ws.values, [1], [], empty, [ws.width, ws.height])[3])
                           for c in tr.chi])
-        wrap = lambda a: np.angle(np.exp(1j * a))
-        e = np.where(tr.mode > 0, wrap(beta[0] - tr.chi[:, 2]), wrap(alpha - tr.chi[:, 2]))
+        e = np.where(tr.mode > 0, wrap_angle(beta[0] - tr.chi[:, 2]), wrap_angle(alpha - tr.chi[:, 2]))
         np.testing.assert_allclose(tr.lyap_dot, -g.k1 * tr.chi[:, 3] ** 2 - g.k0 * e ** 2, atol=1e-9, rtol=1e-7)
         far = tr.mode == 0
         assert np.all(np.diff(tr.lyap[far]) <= 1e-6) or far.sum() < 2

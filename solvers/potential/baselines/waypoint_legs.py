@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.geometry import Workspace
 from sensorplan.solvers.potential.controller import TargetFinder, simulate
 from sensorplan.solvers.potential.roadmap import local_planner
@@ -54,7 +55,7 @@ class WaypointRobot:
                           xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
         arrived = leg.mode > 0
         if settle:
-            arrived &= np.abs(np.angle(np.exp(1j * (leg.chi[:, 2] - heading)))) <= self.heading_tolerance
+            arrived &= np.abs(wrap_angle(leg.chi[:, 2] - heading)) <= self.heading_tolerance
         end = np.flatnonzero(arrived)
         stop = int(end[0]) if end.size else len(leg.t) - 1
         for j in range(1, stop + 1):
