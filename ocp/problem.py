@@ -66,9 +66,6 @@ Conventions
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import os
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -77,6 +74,7 @@ import numpy as np
 
 from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.integrators import rk4
+from sensorplan.models.stdio import native_stdout_silenced
 from sensorplan.models.validation import positive_int
 from sensorplan.ocp.solution import Solution
 
@@ -635,7 +633,7 @@ class OCP:
         nlp = self._transcription
         p = self._parameter_vector(params or {})
         w0 = self._initial_guess(guess, nlp)
-        silence = _native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
+        silence = native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
         start = time.perf_counter()
         with silence:
             result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg,
@@ -759,35 +757,6 @@ def _step_function(ode: ca.Function, nx: int, nu: int, npar: int, integrator: st
     res = F(x0=x0m, p=ca.vertcat(um, pm, t0m, hm, Tm))
     return ca.Function("step", [x0m, um, pm, t0m, hm, Tm], [res["xf"], res["qf"]],
                        ["x0", "u", "p", "t0", "h", "T"], ["xf", "qf"])
-
-
-@contextlib.contextmanager
-def _native_stdout_silenced():
-    """Discard stdout, Python's and file descriptor 1: bonmin prints its NLP log whatever its log levels say.
-
-    CasADi's Python module routes native output through ``sys.stdout``; native
-    libraries may also write to descriptor 1 directly. Both are silenced.
-    """
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
-            yield
-    finally:
-        sys.stdout.flush()
-        _flush_c_stdio()  # bonmin writes through C stdio: flush its buffer while it still goes to /dev/null
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
-def _flush_c_stdio() -> None:
-    try:
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):  # pragma: no cover - no C library to flush (non-POSIX)
-        pass
 
 
 def _default_options(solver: str, nlp: NLP) -> dict:

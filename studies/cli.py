@@ -8,7 +8,6 @@ solver prints is sent to stderr while the command runs.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import json
 import os
@@ -17,6 +16,7 @@ import sys
 from importlib import metadata
 
 from sensorplan.models.errors import CheckFailed, InputError, SolverError
+from sensorplan.models.stdio import native_stdout_redirected
 
 
 class _Parser(argparse.ArgumentParser):
@@ -108,26 +108,13 @@ def _format_text(result: dict) -> str:
     return "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (list, dict)))
 
 
-@contextlib.contextmanager
-def _native_stdout_to_stderr():
-    """Send file descriptor 1 to stderr, so solver banners cannot corrupt JSON output."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield os.fdopen(os.dup(saved), "w")
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     as_json = getattr(args, "json", False)
     status = 0
-    with _native_stdout_to_stderr() as out:
+    with native_stdout_redirected(2) as original:  # solver banners cannot corrupt the JSON
+        out = os.fdopen(original, "w")
         try:
             result = args.handler(args)
         except InputError as exc:
