@@ -80,6 +80,7 @@ def run(point, seed) -> dict:
     optimum, optimal_modes = reference(horizon)
     result = solve_switched_lq_adp(chapter6_example(N=horizon), options_for(point), seed=int(seed))
     costs = np.array([h.cost for h in result.history])
+    final_modes = result.history[-1].modes  # the last cycle's policy, as final_cost
     gaps = costs / optimum - 1
     within = np.flatnonzero(gaps <= 0.01)
     row = {
@@ -89,8 +90,8 @@ def run(point, seed) -> dict:
         "best_gap": float(np.nanmin(gaps)),
         "cycles_to_1pct": float(within[0]) if within.size else float("nan"),
         "diverged": bool(result.status == "diverged"),
-        "switch_error": instant_error(result.rollout.modes, optimal_modes),
-        "n_switches": len(switching_instants(result.rollout.modes)),
+        "switch_error": instant_error(final_modes, optimal_modes),
+        "n_switches": len(switching_instants(final_modes)),
         "cycles": int(result.cycles),
     }
     for l in range(MAX_CYCLES + 1):
@@ -136,6 +137,7 @@ def run_sensor(point, seed) -> dict:
     options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=0.0)
     result = hybrid_adp(from_model(_sensor_model(horizon)), options, seed=int(seed))
     costs = np.array([h.cost for h in result.history])
+    final_modes = result.history[-1].modes  # the last cycle's policy, as final_cost
     gaps = costs / optimum - 1
     return {
         "skipped": False,
@@ -144,8 +146,8 @@ def run_sensor(point, seed) -> dict:
         "final_gap": float(gaps[-1]),
         "best_gap": float(np.min(gaps)),
         "monotone": bool(np.all(np.diff(costs) <= 0)),
-        "switch_error": instant_error(result.rollout.modes, optimal_modes),
-        "modes": "".join(str(int(m)) for m in result.rollout.modes),
+        "switch_error": instant_error(final_modes, optimal_modes),
+        "modes": "".join(str(int(m)) for m in final_modes),
         "cycles": int(result.cycles),
         "diverged": bool(result.status == "diverged"),
         "arrays": {"cost_per_cycle": costs},

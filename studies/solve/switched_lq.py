@@ -7,7 +7,7 @@ Methods (the table :data:`METHODS`; adding one is one entry):
 * ``shooting`` -- multiple-shooting QP with the mode sequence fixed to the exact one;
 * ``minlp``    -- free modes by bonmin on the convex disaggregated MIQP;
 * ``relaxed``  -- its convex relaxation (``lower_bound``);
-* ``adp``      -- hybrid ADP, when :mod:`sensorplan.solvers.switched.adp.hybrid` is installed.
+* ``adp``      -- hybrid ADP (:mod:`sensorplan.solvers.switched.adp.hybrid`, default options).
 
 ``cost`` is always (6.17) re-evaluated by simulating the returned controls;
 methods other than ``exact`` also report ``exact_cost`` and ``relative_gap``
@@ -16,10 +16,11 @@ methods other than ``exact`` also report ``exact_cost`` and ``relative_gap``
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 from sensorplan.models import validation
-from sensorplan.models.errors import InputError
+from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.switched import SwitchedLQ, chapter6_example
 
 NAME = "switched-lq"
@@ -69,13 +70,33 @@ def _relaxed(problem, args):
     return _with_gap(problem, solve_relaxed(problem).to_dict())
 
 
-METHODS = {"exact": _exact, "sdre": _sdre, "shooting": _shooting, "minlp": _minlp, "relaxed": _relaxed}
+def _adp(problem, args):
+    """Hybrid ADP with the default :class:`ADPOptions`; its JSON adds ``cycles`` and ``history``
+    (per cycle: cost, modes, critic residual, discrete-actor fit accuracy). A diverged run is a
+    SolverError with status ``diverged``."""
+    from sensorplan.solvers.switched.adp.hybrid import solve_switched_lq_adp
 
-try:  # hybrid ADP (the "adp" area) plugs in when present
-    from sensorplan.solvers.switched.adp.hybrid import solve_for_cli
-    METHODS["adp"] = lambda problem, args: _with_gap(problem, solve_for_cli(problem, seed=args.seed))
-except ImportError:  # pragma: no cover - depends on the installed areas
-    pass
+    start = time.perf_counter()
+    result = solve_switched_lq_adp(problem, seed=args.seed)
+    elapsed = time.perf_counter() - start
+    if result.status == "diverged":
+        raise SolverError("hybrid-adp", "diverged", f"cost {result.rollout.cost:g} after {result.cycles} cycles")
+    roll = result.rollout
+    return _with_gap(problem, {
+        "method": "adp",
+        "cost": float(problem.cost(roll.modes, roll.u)),
+        "modes": [int(m) for m in roll.modes],
+        "u": roll.u.tolist(),
+        "x": roll.x.tolist(),
+        "status": result.status,
+        "solve_time_s": elapsed,
+        "cycles": result.cycles,
+        "history": [h.as_dict() for h in result.history],
+    })
+
+
+METHODS = {"exact": _exact, "sdre": _sdre, "shooting": _shooting, "minlp": _minlp, "relaxed": _relaxed,
+           "adp": _adp}
 
 
 def add_arguments(parser) -> None:

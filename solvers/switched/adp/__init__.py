@@ -12,7 +12,7 @@ from .functions import (
 from .hybrid import (
     ADPOptions, preset, Weights, Rollout, CycleRecord, ADPResult, HybridADP,
     GradientDescent, Adam, make_optimiser, initial_policy, initialise, hybrid_adp,
-    solve_switched_lq_adp, solve_for_cli)
+    solve_switched_lq_adp)
 from .networks import MLP
 from .problem import SwitchedProblem, from_switched_lq, from_model
 
@@ -24,6 +24,6 @@ __all__ = [
     'hamiltonian_function', 'policy_step_function', 'regression_function',
     'classifier_function', 'ADPOptions', 'preset', 'Weights', 'Rollout', 'CycleRecord',
     'ADPResult', 'HybridADP', 'GradientDescent', 'Adam', 'make_optimiser', 'initial_policy',
-    'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'solve_for_cli', 'MLP',
+    'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'MLP',
     'SwitchedProblem', 'from_switched_lq', 'from_model'
 ]

@@ -35,12 +35,15 @@ problem, a Riccati solution or the optimum (the LQ-specific initialisations
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from sensorplan.models.errors import InputError, SolverError
+from sensorplan.models.errors import InputError
 from sensorplan.solvers.switched.adp.functions import (
-    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function, dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function, regression_function, terminal_gradient)
+    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function,
+    dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
+    regression_function, terminal_gradient)
 from sensorplan.solvers.switched.adp.problem import SwitchedProblem, from_switched_lq
 
 INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
@@ -229,7 +232,12 @@ class CycleRecord:
 
 @dataclass
 class ADPResult:
-    """Outcome of :func:`hybrid_adp`: the final policy's rollout and the per-cycle history."""
+    """Outcome of :func:`hybrid_adp`: the best policy's rollout and weights, and the per-cycle history.
+
+    ``rollout`` and ``weights`` are those of the cheapest policy (6.1) of all cycles (the
+    initial one included); ``history[-1]`` is the last cycle's policy, which is the best one
+    only if the cost never rose.
+    """
 
     rollout: Rollout
     history: list = field(default_factory=list)
@@ -251,11 +259,7 @@ class HybridADP:
         self.nets = network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
                                           options.mode_hidden, self.anchored)
         N, R = problem.N, options.n_rollouts
-        S = N * R
-        self.dhp_terms = dhp_terms_function(problem, self.nets).map(S, "serial")
-        self.critic_targets = critic_target_function(problem, self.nets, S)
-        self.critic_gradient = critic_gradient_function(problem, self.nets, scales, S, options.jit)
-        self.actor_gradient = actor_gradient_function(problem, self.nets, scales, S, options.jit)
+        self.n_samples = N * R
         self.terminal_gradient = terminal_gradient(problem)
         self.hamiltonian = hamiltonian_function(problem, self.nets)
         self.policy_step = policy_step_function(problem, self.nets)
@@ -264,6 +268,23 @@ class HybridADP:
         self.last = (np.arange(N) == N - 1).astype(float).reshape(1, N)
         self.k_all, self.last_all = np.tile(self.k, R), np.tile(self.last, R)
         self.rng = np.random.default_rng(seed)
+
+    # the functions of the Appendix-B cycle only, built on first use (the descent cycle needs none of them)
+    @cached_property
+    def dhp_terms(self):
+        return dhp_terms_function(self.problem, self.nets).map(self.n_samples, "serial")
+
+    @cached_property
+    def critic_targets(self):
+        return critic_target_function(self.problem, self.nets, self.n_samples)
+
+    @cached_property
+    def critic_gradient(self):
+        return critic_gradient_function(self.problem, self.nets, self.scales, self.n_samples, self.options.jit)
+
+    @cached_property
+    def actor_gradient(self):
+        return actor_gradient_function(self.problem, self.nets, self.scales, self.n_samples, self.options.jit)
 
     def training_rollouts(self, w: "Weights", roll: "Rollout") -> list:
         """The rollout from ``x0`` and ``n_rollouts - 1`` from ``x0 + delta``, ``delta ~ N(0, diag(sigma s)^2)``
@@ -506,8 +527,8 @@ def _output_bias(problem: SwitchedProblem, scales: Scales, control) -> np.ndarra
 def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None) -> tuple:
     """Learner and initial weights.
 
-    Actors: fitted (L-BFGS) to the linear policy of :func:`initial_policy`, or zero
-    output. Critics: fitted to the terminal condition (6.8) ``lambda = dphi/dx(x)``
+    Actors: fitted (Adam, ``init_iterations`` steps) to the linear policy of
+    :func:`initial_policy`, or zero output. Critics: fitted to the terminal condition (6.8) ``lambda = dphi/dx(x)``
     at all times, as in Section 6.3. Discrete actor: fitted to the greedy
     Hamiltonian minimiser (6.11) of the initial critic and actors. Random states for
     the fits: uniform in the box ``|x_i| <= problem.state_box_i`` (default ``1.2 |x0_i|``,
@@ -570,7 +591,8 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     Returns
     -------
     ADPResult
-        ``history[l]`` is cycle ``l`` (0 = the initial policy): cost (6.1) re-simulated
+        ``rollout`` and ``weights``: the best policy found (lowest cost (6.1) over the
+        cycles, never a diverged one). ``history[l]`` is cycle ``l`` (0 = the initial policy): cost (6.1) re-simulated
         from ``x0``, 1-based modes, critic residual (RMS of the scaled DHP residual at the
         end of the critic phase, weighted by :meth:`HybridADP.sample_weights`: relative with
         the defaults) and the discrete actor's training accuracy.
@@ -601,39 +623,9 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
                 and np.array_equal(roll.modes, previous.modes)):
             status = "converged"
             break
-    return ADPResult(roll, history, trajectories, status, w)
+    return ADPResult(best[0], history, trajectories, status, best[1])
 
 
 def solve_switched_lq_adp(lq, options: ADPOptions = ADPOptions(), seed: int = 0) -> ADPResult:
     """Hybrid ADP on a :class:`sensorplan.models.switched.SwitchedLQ` problem (6.15)-(6.17)."""
     return hybrid_adp(from_switched_lq(lq), options, seed, lq=lq)
-
-
-def solve_for_cli(lq, seed: int = 0, options: ADPOptions = ADPOptions()) -> dict:
-    """The ``sensorplan solve switched-lq --method adp --json`` result (CONTRACT).
-
-    Keys: ``method``, ``cost`` ((6.17) re-evaluated by :meth:`SwitchedLQ.cost` from the
-    returned modes and controls), ``modes`` (1-based), ``u`` (N x m), ``x`` ((N+1) x n),
-    ``status`` (``converged`` | ``max_cycles``), ``solve_time_s``, ``cycles`` and
-    ``history`` (per cycle: cost, modes, critic residual, discrete-actor fit accuracy).
-    Raises SolverError with status ``diverged`` if the learning diverges.
-    """
-    import time
-
-    start = time.perf_counter()
-    result = solve_switched_lq_adp(lq, options, seed)
-    elapsed = time.perf_counter() - start
-    if result.status == "diverged":
-        raise SolverError("hybrid-adp", "diverged", f"cost {result.rollout.cost:g} after {result.cycles} cycles")
-    roll = result.rollout
-    return {
-        "method": "adp",
-        "cost": float(lq.cost(roll.modes, roll.u)),
-        "modes": [int(m) for m in roll.modes],
-        "u": roll.u.tolist(),
-        "x": roll.x.tolist(),
-        "status": result.status,
-        "solve_time_s": elapsed,
-        "cycles": result.cycles,
-        "history": [h.as_dict() for h in result.history],
-    }
