@@ -13,8 +13,8 @@ import numpy as np
 
 from sensorplan.models.switched import chapter6_example
 from sensorplan.solvers.switched.adp.functions import Scales, critic_gradient_function
-from sensorplan.solvers.switched.adp.problem import from_switched_lq
 from sensorplan.solvers.switched.adp.hybrid import ADPOptions, HybridADP, Weights
+from sensorplan.solvers.switched.adp.problem import mode_functions
 
 
 def _median_time(fn, repeats):
@@ -32,7 +32,7 @@ def main():
     parser.add_argument("--jit", action="store_true", help="also time the JIT-compiled updates")
     args = parser.parse_args()
     lq = chapter6_example()
-    problem = from_switched_lq(lq)
+    problem = mode_functions(lq)
     rng = np.random.default_rng(0)
     scales = Scales(np.array([0.7, 0.8]), np.array([2000.0, 3000.0]), np.array([5.0]), 800.0)
     learner = HybridADP(problem, ADPOptions(), scales)

@@ -7,10 +7,15 @@ the dissertation), each with its own dynamics ``x(k+1) = A_i x(k) + B_i u(k)``
     J = x(N)' P_f x(N) + sum_{k=0}^{N-1} x(k)' Q_nu(k) x(k) + u(k)' R_nu(k) u(k).
 
 The mode ``nu(k)`` is chosen freely at every step at no cost.
+
+:class:`SwitchedProblem` is the general discrete-time switched optimal control
+problem (6.1)-(6.2) that the switched solvers take; :class:`SwitchedLQ` and
+:class:`sensorplan.models.switched_nonlinear.SwitchedSensor` are instances of it.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -20,9 +25,47 @@ from sensorplan.models import validation
 from sensorplan.models.errors import InputError
 
 
+@runtime_checkable
+class SwitchedProblem(Protocol):
+    """A discrete-time switched optimal control problem (6.1)-(6.2), 1-based modes.
+
+    Per mode ``nu = 1..E``: dynamics ``x(k+1) = f_nu(x(k), u(k))`` and a Lagrangian
+    ``L_nu(x, u)``; a terminal cost ``phi(x(N))``; the initial state ``x0`` (n,) and
+    the horizon ``N``. ``u_max`` (m,) bounds the controls symmetrically
+    (``|u_j| <= u_max_j``; None: unbounded); ``state_box`` (n,) is the typical magnitude
+    of each state (None: the solver's default, e.g. ``1.2 |x0|``).
+
+    Every method returns a new :class:`casadi.Function`: ``dynamics(mode)(x, u) -> x_next``,
+    ``stage_cost(mode)(x, u) -> L``, ``terminal_cost()(x) -> phi``.
+    """
+
+    N: int
+    n_modes: int
+    n_states: int
+    n_controls: int
+
+    @property
+    def x0(self) -> np.ndarray: ...
+
+    @property
+    def u_max(self) -> np.ndarray | None: ...
+
+    @property
+    def state_box(self) -> np.ndarray | None: ...
+
+    def dynamics(self, mode: int) -> ca.Function: ...
+
+    def stage_cost(self, mode: int) -> ca.Function: ...
+
+    def terminal_cost(self) -> ca.Function: ...
+
+
 @dataclass(frozen=True)
 class SwitchedLQ:
-    """A discrete-time switched LQ problem (6.15)-(6.17).
+    """A discrete-time switched LQ problem (6.15)-(6.17), a :class:`SwitchedProblem`.
+
+    ``f_nu = A_nu x + B_nu u``, ``L_nu = x' Q_nu x + u' R_nu u``, ``phi = x' P_f x``; no control
+    bounds (``u_max`` and ``state_box`` are None).
 
     Attributes
     ----------
@@ -108,6 +151,29 @@ class SwitchedLQ:
     @property
     def n_controls(self) -> int:
         return self.B[0].shape[1]
+
+    u_max = None
+    state_box = None
+
+    def _symbols(self):
+        return ca.SX.sym("x", self.n_states), ca.SX.sym("u", self.n_controls)
+
+    def dynamics(self, mode: int) -> ca.Function:
+        """``f_mode(x, u) = A_mode x + B_mode u`` (6.15), 1-based mode."""
+        x, u = self._symbols()
+        A, B = ca.DM(self.A[mode - 1]), ca.DM(self.B[mode - 1])
+        return ca.Function(f"f_{mode}", [x, u], [A @ x + B @ u], ["x", "u"], ["x_next"])
+
+    def stage_cost(self, mode: int) -> ca.Function:
+        """``L_mode(x, u) = x' Q_mode x + u' R_mode u`` (6.17), 1-based mode."""
+        x, u = self._symbols()
+        Q, R = ca.DM(self.Q[mode - 1]), ca.DM(self.R[mode - 1])
+        return ca.Function(f"L_{mode}", [x, u], [ca.bilin(Q, x, x) + ca.bilin(R, u, u)], ["x", "u"], ["L"])
+
+    def terminal_cost(self) -> ca.Function:
+        """``phi(x) = x' P_f x`` (6.17)."""
+        x, _ = self._symbols()
+        return ca.Function("phi", [x], [ca.bilin(ca.DM(self.Pf), x, x)], ["x"], ["phi"])
 
     def with_(self, **changes) -> "SwitchedLQ":
         """A copy with some fields replaced (validated again)."""

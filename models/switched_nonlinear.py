@@ -40,7 +40,8 @@ from sensorplan.models.validation import as_array, positive_int
 
 @dataclass(frozen=True)
 class SwitchedSensor:
-    """The two-mode mobile sensor (see module docstring); 1-based modes."""
+    """The two-mode mobile sensor (see module docstring), a :class:`sensorplan.models.switched.SwitchedProblem`;
+    1-based modes, sampling time ``dt`` (s)."""
 
     dt: float = 0.25
     N: int = 20

@@ -11,9 +11,8 @@ ADP, Section 6.3's closing remark):
   ``(1 - w) f_1 + w f_2``, cost ``(1 - w) L_1 + w L_2``), solved by bonmin
   (B-BB; the problem is nonconvex, so bonmin's answer is a heuristic upper bound).
 
-The model must provide ``dynamics(mode)``, ``stage_cost(mode)`` (CasADi
-functions of (q, u)), ``terminal_cost()``, ``x0``, ``N``, ``dt``, ``u_max`` and
-``n_states``, ``n_controls``, ``n_modes`` (e.g.
+The model is a :class:`sensorplan.models.switched.SwitchedProblem` with control
+bounds ``u_max`` and a sampling time ``dt`` (s) (e.g.
 :class:`sensorplan.models.switched_nonlinear.SwitchedSensor`).
 """
 from __future__ import annotations

@@ -123,7 +123,6 @@ def _is_sensor_point(point) -> bool:
 def run_sensor(point, seed) -> dict:
     """Hybrid ADP (preset ``"descent"``, actors started at ``u = (0.5, 0)``) on the nonlinear switched
     sensor: N = 20 for the full grid (horizon 100), N = 8 with small networks for the quick grid."""
-    from sensorplan.solvers.switched.adp.problem import from_model
     from sensorplan.solvers.switched.adp.hybrid import hybrid_adp, preset
 
     if not _is_sensor_point(point):
@@ -135,7 +134,7 @@ def run_sensor(point, seed) -> dict:
                 init_iterations=150, classifier_iterations=100) if quick else {}
     cycles = int(point.get("max_cycles", MAX_CYCLES)) if quick else SENSOR_CYCLES
     options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=0.0)
-    result = hybrid_adp(from_model(_sensor_model(horizon)), options, seed=int(seed))
+    result = hybrid_adp(_sensor_model(horizon), options, seed=int(seed))
     costs = np.array([h.cost for h in result.history])
     final_modes = result.history[-1].modes  # the last cycle's policy, as final_cost
     gaps = costs / optimum - 1
@@ -258,7 +257,6 @@ def plot_trajectories(results: pd.DataFrame, figures_dir) -> list:
     from pathlib import Path
 
     from sensorplan.solvers.switched.adp.hybrid import hybrid_adp
-    from sensorplan.solvers.switched.adp.problem import from_switched_lq
     from sensorplan.solvers.switched.exact import solve_exact
     from sensorplan.studies.adp_figures import plot_state_trajectories
 
@@ -267,7 +265,7 @@ def plot_trajectories(results: pd.DataFrame, figures_dir) -> list:
         return []
     point = rows.iloc[0].to_dict()
     lq = chapter6_example(N=int(point["horizon"]))
-    result = hybrid_adp(from_switched_lq(lq), options_for(point), seed=0, lq=lq, keep_trajectories=True)
+    result = hybrid_adp(lq, options_for(point), seed=0, keep_trajectories=True)
     exact = solve_exact(lq)
     return [plot_state_trajectories(result.trajectories, exact.x, exact.modes,
                                     Path(figures_dir) / "adp_state_trajectories.png")]

@@ -12,7 +12,7 @@ import numpy as np
 
 from sensorplan.models.switched import chapter6_example
 from sensorplan.solvers.switched.adp.functions import Scales, dhp_terms_function, network_functions
-from sensorplan.solvers.switched.adp.problem import from_switched_lq
+from sensorplan.solvers.switched.adp.problem import mode_functions
 from sensorplan.studies.verify import central_difference, compare, register_check
 
 N_POINTS = 40
@@ -22,7 +22,7 @@ TOLERANCE = 1e-6
 @register_check("hybrid-adp-dhp")
 def check_dhp_terms(rng: np.random.Generator):
     lq = chapter6_example(N=20)
-    problem = from_switched_lq(lq)
+    problem = mode_functions(lq)
     scales = Scales(np.array([0.6, 0.7]), np.array([2000.0, 3000.0]), np.array([5.0]), 800.0)
     nets = network_functions(problem, scales, (8, 8), (6, 6), (4,))
     terms = dhp_terms_function(problem, nets)

@@ -1,5 +1,5 @@
 """Hybrid approximate dynamic programming (6.3)-(6.14), Appendix B: networks,
-the switched problem the learner sees, the DHP cycle and the descent cycle.
+the per-mode functions the learner evaluates, the DHP cycle and the descent cycle.
 """
 from .descent import (
     fit_jacobian_function, levenberg_marquardt, control_gradient_function,
@@ -14,7 +14,7 @@ from .hybrid import (
     GradientDescent, Adam, make_optimiser, initial_policy, initialise, hybrid_adp,
     solve_switched_lq_adp)
 from .networks import MLP
-from .problem import SwitchedProblem, from_switched_lq, from_model
+from .problem import ModeFunctions, mode_functions
 
 __all__ = [
     'fit_jacobian_function', 'levenberg_marquardt', 'control_gradient_function',
@@ -25,5 +25,5 @@ __all__ = [
     'classifier_function', 'ADPOptions', 'preset', 'Weights', 'Rollout', 'CycleRecord',
     'ADPResult', 'HybridADP', 'GradientDescent', 'Adam', 'make_optimiser', 'initial_policy',
     'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'MLP',
-    'SwitchedProblem', 'from_switched_lq', 'from_model'
+    'ModeFunctions', 'mode_functions'
 ]

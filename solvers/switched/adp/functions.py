@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from sensorplan.solvers.switched.adp.problem import SwitchedProblem
+from sensorplan.solvers.switched.adp.problem import ModeFunctions
 from sensorplan.solvers.switched.adp.networks import MLP
 
 # Gauss-Legendre nodes and weights on [0, 1]; 3 points integrate polynomials of degree 5 exactly.
@@ -74,7 +74,7 @@ class NetworkFunctions:
     mode: ca.Function
 
 
-def network_functions(problem: SwitchedProblem, scales: Scales, critic_hidden, actor_hidden,
+def network_functions(problem: ModeFunctions, scales: Scales, critic_hidden, actor_hidden,
                       mode_hidden, anchored: bool = False) -> NetworkFunctions:
     """The scaled networks; ``anchored``: critic and actor outputs minus their value at ``x = 0`` (same k),
     so that ``lambda(0, k) = 0`` and ``c(0, k) = 0`` hold exactly (regulators, see :func:`origin_is_equilibrium`)."""
@@ -105,7 +105,7 @@ def network_functions(problem: SwitchedProblem, scales: Scales, critic_hidden, a
     )
 
 
-def origin_is_equilibrium(problem: SwitchedProblem, tol: float = 1e-12) -> bool:
+def origin_is_equilibrium(problem: ModeFunctions, tol: float = 1e-12) -> bool:
     """True if ``x = 0, u = 0`` is an equilibrium of every mode where every ``L_nu`` and phi vanish with their gradients.
 
     A regulator such as (6.15)-(6.17). Then for every policy with ``c(0, k) = 0`` the DHP recurrence
@@ -128,13 +128,13 @@ def _next_costate(problem, nets, x_next, k_next, w_lambda, last):
     return ca.if_else(last, terminal_gradient(problem)(x_next), nets.critic(x_next, k_next, w_lambda))
 
 
-def terminal_gradient(problem: SwitchedProblem) -> ca.Function:
+def terminal_gradient(problem: ModeFunctions) -> ca.Function:
     """``x -> dphi/dx (n,)``, the boundary condition (6.8), by AD."""
     x = ca.SX.sym("x", problem.n_states)
     return ca.Function("phi_x", [x], [ca.gradient(problem.terminal(x), x)])
 
 
-def dhp_terms_function(problem: SwitchedProblem, nets: NetworkFunctions) -> ca.Function:
+def dhp_terms_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
     """``(x, k, W_c (n_c, E)) -> b (n, E), A (n*n, E)``: (6.7) as ``lambda = b + A' lambda(k+1)``.
 
     For each mode nu: ``b = L_x + c_x' L_u`` and ``A = f_x + f_u c_x`` (column-major),
@@ -154,7 +154,7 @@ def dhp_terms_function(problem: SwitchedProblem, nets: NetworkFunctions) -> ca.F
                        ["x", "k", "W_c"], ["b", "A"]).expand()
 
 
-def critic_target_function(problem: SwitchedProblem, nets: NetworkFunctions, N_samples: int) -> ca.Function:
+def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, N_samples: int) -> ca.Function:
     """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A) -> targets (n, S)``.
 
     The dual-heuristic target of (6.7) (NOTES: the printed (6.14) is garbled)
@@ -173,7 +173,7 @@ def critic_target_function(problem: SwitchedProblem, nets: NetworkFunctions, N_s
     return sample.map("map", "serial", N_samples, [0], [])
 
 
-def critic_gradient_function(problem: SwitchedProblem, nets: NetworkFunctions, scales: Scales,
+def critic_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: Scales,
                              N_samples: int, jit: bool = False) -> ca.Function:
     """``(W_lambda, X, K, targets, mask (E, S)) -> (gradient (n_l, E), rms residual)``.
 
@@ -200,7 +200,7 @@ def critic_gradient_function(problem: SwitchedProblem, nets: NetworkFunctions, s
                        ["W", "X", "K", "targets", "mask"], ["gradient", "residual"])
 
 
-def _control_gradient_function(problem: SwitchedProblem, nu: int) -> ca.Function:
+def _control_gradient_function(problem: ModeFunctions, nu: int) -> ca.Function:
     """``(x, u, lambda_next) -> L_u + f_u' lambda_next`` (the bracket of (6.13), sign corrected)."""
     x = ca.SX.sym("x", problem.n_states)
     u = ca.SX.sym("u", problem.n_controls)
@@ -209,7 +209,7 @@ def _control_gradient_function(problem: SwitchedProblem, nu: int) -> ca.Function
     return ca.Function(f"G_u_{nu + 1}", [x, u, lam], [ca.gradient(q, u)])
 
 
-def actor_gradient_function(problem: SwitchedProblem, nets: NetworkFunctions, scales: Scales,
+def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: Scales,
                         N_samples: int, jit: bool = False) -> ca.Function:
     """The direction of the actor rule (6.13) for every mode over the trajectory (B.2).
 
@@ -248,7 +248,7 @@ def actor_gradient_function(problem: SwitchedProblem, nets: NetworkFunctions, sc
                        ["W_c", "W_lambda", "X", "K", "last"], ["gradient"])
 
 
-def hamiltonian_function(problem: SwitchedProblem, nets: NetworkFunctions) -> ca.Function:
+def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
     """``(x, k, W_c, W_lambda, last) -> H (E,), U (m, E), X_next (n, E)``: the mode criterion (6.11)-(6.12).
 
     ``H_nu = L_nu(x, u_nu) + V(x_nu(k+1)) - V(x_bar)`` with ``x_bar`` the mean of the
@@ -277,7 +277,7 @@ def hamiltonian_function(problem: SwitchedProblem, nets: NetworkFunctions) -> ca
                        ["x", "k", "W_c", "W_lambda", "last"], ["H", "U", "X_next"]).expand()
 
 
-def policy_step_function(problem: SwitchedProblem, nets: NetworkFunctions) -> ca.Function:
+def policy_step_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
     """``(x, xi_onehot, k, W_c, w_a) -> logits (E,), U (m, E), X_next (n, E)`` for simulation."""
     n, E = problem.n_states, problem.n_modes
     x = ca.SX.sym("x", n)

@@ -40,11 +40,12 @@ from functools import cached_property
 import numpy as np
 
 from sensorplan.models.errors import InputError
+from sensorplan.models.switched import SwitchedLQ, SwitchedProblem
 from sensorplan.solvers.switched.adp.functions import (
     Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function,
     dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
     regression_function, terminal_gradient)
-from sensorplan.solvers.switched.adp.problem import SwitchedProblem, from_switched_lq
+from sensorplan.solvers.switched.adp.problem import ModeFunctions, mode_functions
 
 INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
 CRITIC_TARGETS = ("bootstrap", "backward")
@@ -253,7 +254,7 @@ class ADPResult:
 class HybridADP:
     """The learner: networks, their CasADi update functions and the cycle of Appendix B."""
 
-    def __init__(self, problem: SwitchedProblem, options: ADPOptions, scales: Scales, seed: int = 0):
+    def __init__(self, problem: ModeFunctions, options: ADPOptions, scales: Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
         self.anchored = options.anchor == "origin" or (options.anchor == "auto" and origin_is_equilibrium(problem))
         self.nets = network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
@@ -482,7 +483,7 @@ def initial_policy(lq, init: str):
     return gains
 
 
-def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> Scales:
+def _scales(problem: ModeFunctions, samples: np.ndarray, gains) -> Scales:
     """Fixed scalings from the problem's functions at the initialisation samples (see Scales)."""
     import casadi as ca
 
@@ -512,7 +513,7 @@ def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> Scales:
     return Scales(x_scale, lambda_scale, u_scale, curvature)
 
 
-def _output_bias(problem: SwitchedProblem, scales: Scales, control) -> np.ndarray:
+def _output_bias(problem: ModeFunctions, scales: Scales, control) -> np.ndarray:
     """The actors' output-layer bias (m,) that makes a zero-output-weight actor return ``control``."""
     u = np.asarray(control, dtype=float)
     if u.shape != (problem.n_controls,):
@@ -524,12 +525,15 @@ def _output_bias(problem: SwitchedProblem, scales: Scales, control) -> np.ndarra
     return np.arctanh(u / problem.u_max)
 
 
-def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None) -> tuple:
+def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tuple:
     """Learner and initial weights.
 
+    The LQ initialisations ``"6.21"`` and ``"lqr"`` need ``problem`` to be a
+    :class:`~sensorplan.models.switched.SwitchedLQ`.
+
     Actors: fitted (Adam, ``init_iterations`` steps) to the linear policy of
-    :func:`initial_policy`, or zero output. Critics: fitted to the terminal condition (6.8) ``lambda = dphi/dx(x)``
-    at all times, as in Section 6.3. Discrete actor: fitted to the greedy
+    :func:`initial_policy`, or zero output. Critics: fitted (Adam) to the terminal condition
+    (6.8) ``lambda = dphi/dx(x)`` at all times, as in Section 6.3. Discrete actor: fitted to the greedy
     Hamiltonian minimiser (6.11) of the initial critic and actors. Random states for
     the fits: uniform in the box ``|x_i| <= problem.state_box_i`` (default ``1.2 |x0_i|``,
     each at least a tenth of the largest) and uniform ``k``.
@@ -537,7 +541,8 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     import casadi as ca
 
     rng = np.random.default_rng(seed)
-    gains = initial_policy(lq, options.init)
+    gains = initial_policy(problem if isinstance(problem, SwitchedLQ) else None, options.init)
+    problem = mode_functions(problem)  # every function built once; the learner evaluates these
     n, E, S = problem.n_states, problem.n_modes, options.n_init_samples
     box = problem.state_box if problem.state_box is not None else 1.2 * np.abs(problem.x0)
     box = np.maximum(box, 0.1 * max(np.max(box), 1e-9))
@@ -573,18 +578,18 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     return learner, w
 
 
-def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), seed: int = 0, lq=None,
+def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), seed: int = 0,
                keep_trajectories: bool = False) -> ADPResult:
     """Run hybrid ADP cycles until the cost settles or ``options.max_cycles``.
 
     Parameters
     ----------
-    problem : SwitchedProblem
+    problem : sensorplan.models.switched.SwitchedProblem
+        A :class:`~sensorplan.models.switched.SwitchedLQ` for the LQ initialisations
+        ``"6.21"`` and ``"lqr"``.
     options : ADPOptions
     seed : int
         Seeds the initial weights and the initialisation samples; same seed, same result.
-    lq : SwitchedLQ, optional
-        Needed for the LQ initialisations ``"6.21"`` and ``"lqr"``.
     keep_trajectories : bool
         Keep the rollout of every cycle (for Fig. 6.4).
 
@@ -597,7 +602,7 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
         end of the critic phase, weighted by :meth:`HybridADP.sample_weights`: relative with
         the defaults) and the discrete actor's training accuracy.
     """
-    learner, w = initialise(problem, options, seed, lq)
+    learner, w = initialise(problem, options, seed)
     roll = learner.simulate(w)
     history = [CycleRecord(0, roll.cost, roll.modes.tolist(), float("nan"), float("nan"))]
     trajectories = [roll] if keep_trajectories else []
@@ -626,6 +631,8 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
     return ADPResult(best[0], history, trajectories, status, best[1])
 
 
-def solve_switched_lq_adp(lq, options: ADPOptions = ADPOptions(), seed: int = 0) -> ADPResult:
+def solve_switched_lq_adp(lq: SwitchedLQ, options: ADPOptions = ADPOptions(), seed: int = 0) -> ADPResult:
     """Hybrid ADP on a :class:`sensorplan.models.switched.SwitchedLQ` problem (6.15)-(6.17)."""
-    return hybrid_adp(from_switched_lq(lq), options, seed, lq=lq)
+    if not isinstance(lq, SwitchedLQ):
+        raise InputError("problem", f"expected a SwitchedLQ, got {type(lq).__name__}")
+    return hybrid_adp(lq, options, seed)

@@ -1,10 +1,11 @@
-"""A switched optimal control problem as the hybrid ADP learner sees it, (6.1)-(6.2).
+"""The per-mode CasADi functions of a switched problem, built once for the hybrid ADP learner.
 
-Per mode ``nu = 1..E``: discrete dynamics ``x(k+1) = f_nu(x(k), u(k))`` and a
-Lagrangian ``L_nu(x, u)``; a terminal cost ``phi(x(N))``; the initial state and
-the horizon. The learner only *evaluates* these CasADi functions and their AD
-derivatives at states it has visited by simulation (see
-:mod:`sensorplan.solvers.switched.adp.hybrid`).
+The problem itself is a :class:`sensorplan.models.switched.SwitchedProblem` (6.1)-(6.2)
+(e.g. :class:`~sensorplan.models.switched.SwitchedLQ`,
+:class:`~sensorplan.models.switched_nonlinear.SwitchedSensor`). The learner only
+*evaluates* its functions and their AD derivatives at states it has visited by
+simulation (see :mod:`sensorplan.solvers.switched.adp.hybrid`); :func:`mode_functions`
+builds every function once, and :class:`ModeFunctions` simulates and costs rollouts with them.
 """
 from __future__ import annotations
 
@@ -13,12 +14,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from sensorplan.models.errors import InputError
+from sensorplan.models.switched import SwitchedProblem
 
 
 @dataclass(frozen=True)
-class SwitchedProblem:
-    """A discrete-time switched optimal control problem (6.1)-(6.2).
+class ModeFunctions:
+    """The functions of one :class:`~sensorplan.models.switched.SwitchedProblem`, 0-based tuples.
 
     Attributes
     ----------
@@ -45,10 +46,6 @@ class SwitchedProblem:
     N: int
     u_max: np.ndarray | None = None
     state_box: np.ndarray | None = None
-
-    def __post_init__(self):
-        if len(self.dynamics) != len(self.stage) or len(self.dynamics) == 0:
-            raise InputError("dynamics", "expected one dynamics and one stage function per mode")
 
     @property
     def n_modes(self) -> int:
@@ -83,25 +80,11 @@ class SwitchedProblem:
         return stage + float(self.terminal(x[-1]))
 
 
-def from_switched_lq(lq) -> SwitchedProblem:
-    """The switched LQ problem (6.15)-(6.17) as a :class:`SwitchedProblem`."""
-    x = ca.SX.sym("x", lq.n_states)
-    u = ca.SX.sym("u", lq.n_controls)
-    dynamics, stage = [], []
-    for i in range(lq.n_modes):
-        A, B, Q, R = (ca.DM(M) for M in (lq.A[i], lq.B[i], lq.Q[i], lq.R[i]))
-        dynamics.append(ca.Function(f"f_{i + 1}", [x, u], [A @ x + B @ u], ["x", "u"], ["x_next"]))
-        stage.append(ca.Function(f"L_{i + 1}", [x, u], [ca.bilin(Q, x, x) + ca.bilin(R, u, u)],
-                                 ["x", "u"], ["L"]))
-    terminal = ca.Function("phi", [x], [ca.bilin(ca.DM(lq.Pf), x, x)], ["x"], ["phi"])
-    return SwitchedProblem(tuple(dynamics), tuple(stage), terminal, np.array(lq.x0, dtype=float), lq.N)
-
-
-def from_model(model) -> SwitchedProblem:
-    """A switched model with ``dynamics(mode)``, ``stage_cost(mode)``, ``terminal_cost()``,
-    ``x0``, ``N`` and ``u_max`` (e.g. :class:`sensorplan.models.switched_nonlinear.SwitchedSensor`)."""
-    modes = range(1, model.n_modes + 1)
-    return SwitchedProblem(tuple(model.dynamics(i) for i in modes), tuple(model.stage_cost(i) for i in modes),
-                           model.terminal_cost(), np.asarray(model.x0, dtype=float), int(model.N),
-                           None if model.u_max is None else np.asarray(model.u_max, dtype=float),
-                           getattr(model, "state_box", None))
+def mode_functions(problem: SwitchedProblem) -> ModeFunctions:
+    """Build every function of ``problem`` once."""
+    modes = range(1, problem.n_modes + 1)
+    u_max, box = problem.u_max, problem.state_box
+    return ModeFunctions(tuple(problem.dynamics(i) for i in modes), tuple(problem.stage_cost(i) for i in modes),
+                         problem.terminal_cost(), np.array(problem.x0, dtype=float), int(problem.N),
+                         None if u_max is None else np.asarray(u_max, dtype=float),
+                         None if box is None else np.asarray(box, dtype=float))

@@ -5,7 +5,6 @@ import pytest
 from sensorplan.models.switched_nonlinear import SwitchedSensor
 from sensorplan.solvers.switched.adp.hybrid import ADPOptions, hybrid_adp, initialise, preset
 from sensorplan.solvers.switched.adp.descent import DescentCycle, levenberg_marquardt
-from sensorplan.solvers.switched.adp.problem import from_model
 
 SMALL = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_init_samples=60,
              init_iterations=150, classifier_iterations=100, init="constant", init_control=(0.5, 0.0))
@@ -13,7 +12,7 @@ SMALL = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_in
 
 @pytest.fixture(scope="module")
 def sensor_learner():
-    problem = from_model(SwitchedSensor(N=8, dt=0.5))
+    problem = SwitchedSensor(N=8, dt=0.5)
     learner, w = initialise(problem, preset("descent", **SMALL), seed=2)
     return learner, w
 
@@ -70,7 +69,7 @@ def test_costates_solve_the_adjoint_recurrence(sensor_learner):
 def test_descent_cycles_never_increase_the_cost_and_improve_it():
     """Lemma 3 made operational: every cycle's simulated cost (6.17) is at most the previous one, and
     four cycles cut it by 10 %; the modes are the discrete actor's (re-simulating its weights gives them)."""
-    problem = from_model(SwitchedSensor(N=8, dt=0.5))
+    problem = SwitchedSensor(N=8, dt=0.5)
     options = preset("descent", **SMALL, max_cycles=4, tol=0.0)
     result = hybrid_adp(problem, options, seed=2)
     costs = [h.cost for h in result.history]
@@ -110,4 +109,4 @@ def test_bad_descent_options_raise_input_error():
     with pytest.raises(InputError, match="n_rollouts"):
         ADPOptions(cycle="descent", n_rollouts=2)
     with pytest.raises(InputError, match="init_control"):
-        initialise(from_model(SwitchedSensor(N=4)), ADPOptions(init="constant", init_control=(2.0, 0.0)), 0)
+        initialise(SwitchedSensor(N=4), ADPOptions(init="constant", init_control=(2.0, 0.0)), 0)

@@ -4,7 +4,6 @@ import pytest
 
 from sensorplan.models.switched import chapter6_example
 from sensorplan.models.switched_nonlinear import SwitchedSensor
-from sensorplan.solvers.switched.adp.problem import from_model
 from sensorplan.solvers.switched.adp.hybrid import ADPOptions, hybrid_adp, solve_switched_lq_adp
 from sensorplan.solvers.switched.sensor_reference import minlp
 
@@ -57,7 +56,7 @@ def test_printed_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
 def test_appendix_b_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_problem():
     model = SwitchedSensor()
     reference = minlp(model)
-    result = hybrid_adp(from_model(model), ADPOptions(init="zero", max_cycles=10, tol=0.0), seed=0)
+    result = hybrid_adp(model, ADPOptions(init="zero", max_cycles=10, tol=0.0), seed=0)
     assert result.rollout.cost <= 1.02 * reference.cost
 
 
@@ -87,7 +86,7 @@ def test_descent_adp_within_two_percent_of_multiple_shooting_on_the_nonlinear_pr
     reference = minlp(model)
     for seed in range(3):
         options = preset("descent", init="constant", init_control=(0.5, 0.0), tol=0.0)
-        result = hybrid_adp(from_model(model), options, seed=seed)
+        result = hybrid_adp(model, options, seed=seed)
         costs = [h.cost for h in result.history]
         assert all(b <= a for a, b in zip(costs, costs[1:]))
         assert result.rollout.cost <= 1.02 * reference.cost, (seed, result.rollout.cost, result.rollout.modes)

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from sensorplan.models.errors import InputError
-from sensorplan.models.switched import chapter6_example
+from sensorplan.models.switched import SwitchedProblem, chapter6_example
 from sensorplan.models.switched_nonlinear import SwitchedSensor
 from sensorplan.solvers.switched.adp.functions import dhp_terms_function, origin_is_equilibrium
 from sensorplan.solvers.switched.adp.hybrid import (
     ADPOptions, HybridADP, hybrid_adp, initialise, preset, solve_switched_lq_adp)
-from sensorplan.solvers.switched.adp.problem import from_model, from_switched_lq
+from sensorplan.solvers.switched.adp.problem import mode_functions
 from sensorplan.solvers.switched.adp.networks import MLP
 
 SMALL = dict(critic_hidden=(8, 8), actor_hidden=(6, 6), mode_hidden=(6,), T=60, M=30, n_init_samples=60,
@@ -41,7 +41,7 @@ def test_mlp_derivatives_match_finite_differences():
 @pytest.fixture(scope="module")
 def lq_learner():
     lq = chapter6_example(N=20)
-    learner, w = initialise(from_switched_lq(lq), ADPOptions(**SMALL), seed=3, lq=lq)
+    learner, w = initialise(lq, ADPOptions(**SMALL), seed=3)
     return lq, learner, w
 
 
@@ -130,7 +130,7 @@ def test_anchored_networks_vanish_at_the_origin_of_a_regulator(lq_learner):
     the nonlinear sensor problem is not, and its networks stay plain."""
     _, learner, w = lq_learner
     assert origin_is_equilibrium(learner.problem)
-    assert not origin_is_equilibrium(from_model(SwitchedSensor(N=5)))
+    assert not origin_is_equilibrium(mode_functions(SwitchedSensor(N=5)))
     rng = np.random.default_rng(4)
     for k in (0.0, 7.0, 19.0):
         wl, wc = learner.nets.critic_net.initial_weights(rng), learner.nets.actor_net.initial_weights(rng)
@@ -178,4 +178,24 @@ def test_bad_options_raise_input_error():
     with pytest.raises(InputError, match="anchor"):
         ADPOptions(anchor="x0")
     with pytest.raises(InputError, match="init"):
-        hybrid_adp(from_model(SwitchedSensor(N=5)), ADPOptions(init="lqr"))
+        hybrid_adp(SwitchedSensor(N=5), ADPOptions(init="lqr"))
+
+
+def test_switched_lq_and_sensor_are_switched_problems_with_consistent_functions():
+    lq = chapter6_example(N=12)
+    assert isinstance(lq, SwitchedProblem) and isinstance(SwitchedSensor(N=5), SwitchedProblem)
+    rng = np.random.default_rng(5)
+    modes, u = rng.integers(1, 3, size=12), rng.normal(size=(12, 1))
+    functions = mode_functions(lq)
+    np.testing.assert_allclose(functions.simulate(modes, u), lq.simulate(modes, u), rtol=1e-13, atol=1e-14)
+    assert functions.cost(modes, u) == pytest.approx(lq.cost(modes, u), rel=1e-13)
+
+
+def test_result_is_the_best_policy_of_all_cycles():
+    lq = chapter6_example(N=15)
+    result = solve_switched_lq_adp(lq, ADPOptions(**{**SMALL, "max_cycles": 3, "T": 20, "M": 10, "tol": 0.0}), seed=1)
+    costs = [h.cost for h in result.history]
+    assert result.rollout.cost == min(costs)
+    best = result.history[int(np.argmin(costs))]
+    assert result.rollout.modes.tolist() == best.modes
+    assert lq.cost(result.rollout.modes, result.rollout.u) == pytest.approx(result.rollout.cost, rel=1e-12)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from sensorplan.models.switched_nonlinear import SwitchedSensor
-from sensorplan.solvers.switched.adp.problem import from_model
+from sensorplan.solvers.switched.adp.problem import mode_functions
 from sensorplan.solvers.switched.sensor_reference import enumerate_modes, minlp
 
 
@@ -14,7 +14,7 @@ def test_bonmin_matches_exhaustive_enumeration_on_a_short_horizon():
     mixed = minlp(model)
     assert mixed.cost == pytest.approx(exhaustive.cost, rel=1e-6)
     # the reported cost is the objective (6.1) of the returned modes and controls
-    problem = from_model(model)
+    problem = mode_functions(model)
     assert problem.cost(exhaustive.modes, exhaustive.u) == pytest.approx(exhaustive.cost, rel=1e-8)
 
 
