@@ -101,8 +101,7 @@ def run_study(args) -> dict:
                                   retry_failed=args.retry_failed, quiet=args.quiet)
     finally:
         engine.close(client)
-    summary = report.summarize(study, plan.describe(), outcome.frame, outcome.wall_time_s, outcome.out)
-    report.study_report(outcome.out, summary)
+    summary, _ = report.write_study_report(study, plan.describe(), outcome.frame, outcome.wall_time_s, outcome.out)
     result = {**_brief(summary), "out": str(outcome.out), "computed": outcome.computed,
               "resumed": outcome.skipped, "text": _text(summary, outcome)}
     _strict(args, summary["claims"], result)
@@ -111,26 +110,14 @@ def run_study(args) -> dict:
 
 def report_study(args) -> dict:
     from sensorplan.studies import engine, report
-    from sensorplan.studies import grid as grids
     from sensorplan.studies import store as stores
 
     study = engine.load_study(args.name)
     out = Path(args.out)
     if not (out / stores.FILENAME).is_file() and (out / study.name / stores.FILENAME).is_file():
         out = out / study.name  # the folder of `sensorplan reproduce --out DIR`
-    if not (out / stores.FILENAME).is_file():
-        raise InputError("--out", f"no {stores.FILENAME} in {out}; run `sensorplan study run {args.name}` first")
-    with stores.Store(out) as store:
-        stored = store.last_plan(study.name)
-        if stored is None:
-            raise InputError("--out", f"{out} holds no run of study {study.name!r}")
-        plan, wall = stored
-        tasks = grids.tasks(study, plan["grid"], plan["replicates"], plan["base_seed"])
-        rows = store.rows(study.name, {t.param_hash for t in tasks})
-    frame = stores.table(study.name, tasks, rows)
-    stores.export(frame, out)
-    summary = report.summarize(study, plan, frame, wall, out)
-    path = report.study_report(out, summary)
+    plan, wall, frame = engine.reload_last_run(study, out)
+    summary, path = report.write_study_report(study, plan, frame, wall, out)
     lines = [f"{study.name}: {summary['rows_stored']}/{summary['rows_planned']} rows stored "
              f"({summary['rows_failed']} failed)", *_claim_lines(summary["claims"]), f"wrote {path}"]
     return {**_brief(summary), "report": str(path), "text": "\n".join(lines)}
@@ -167,9 +154,8 @@ def reproduce_all(args) -> dict:
         for name, plan in plans.items():
             try:
                 outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet)
-                summary = report.summarize(plan.study, plan.describe(), outcome.frame, outcome.wall_time_s,
-                                           outcome.out)
-                report.study_report(outcome.out, summary)
+                summary, _ = report.write_study_report(plan.study, plan.describe(), outcome.frame,
+                                                       outcome.wall_time_s, outcome.out)
                 summaries.append(summary)
             except Exception as exc:  # noqa: BLE001 - one broken study must not hide the others
                 errors[name] = engine.describe_traceback(exc, frames=1).strip().replace('\n', ' | ')

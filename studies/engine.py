@@ -370,11 +370,33 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
             progress.close()
         wall = time.perf_counter() - start
         store.finish_run(run_id, wall)
-        rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})
-    frame = stores.table(plan.study.name, plan.tasks, rows)
-    stores.export(frame, folder)
+        frame = export_table(store, plan.study.name, plan.tasks, folder)
     failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
     return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
+
+
+def export_table(store: stores.Store, study_name: str, tasks: Sequence, folder) -> "pd.DataFrame":
+    """The tidy table of the stored rows of ``tasks``, written to ``folder`` (results.csv, results.parquet)."""
+    frame = stores.table(study_name, tasks, store.rows(study_name, {t.param_hash for t in tasks}))
+    stores.export(frame, folder)
+    return frame
+
+
+def reload_last_run(study: Study, out) -> tuple[dict, float | None, "pd.DataFrame"]:
+    """The plan, wall time and table of the last run of ``study`` stored in ``out`` (tables re-exported).
+
+    Raises InputError (``--out``) if ``out`` holds no run of the study.
+    """
+    folder = Path(out)
+    if not (folder / stores.FILENAME).is_file():
+        raise InputError("--out", f"no {stores.FILENAME} in {folder}; run `sensorplan study run {study.name}` first")
+    with stores.Store(folder) as store:
+        stored = store.last_plan(study.name)
+        if stored is None:
+            raise InputError("--out", f"{folder} holds no run of study {study.name!r}")
+        plan, wall = stored
+        tasks = grids.tasks(study, plan["grid"], plan["replicates"], plan["base_seed"])
+        return plan, wall, export_table(store, study.name, tasks, folder)
 
 
 def _results(study: Study, todo: list, client):

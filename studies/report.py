@@ -216,3 +216,10 @@ def study_report(out: Path, summary: dict) -> Path:
     """``report.html`` of one study inside its own output folder."""
     body = study_section(summary, out, out) + versions_table(package_versions())
     return write_html(out / "report.html", f"sensorplan study {summary['study']}", body)
+
+
+def write_study_report(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float | None,
+                       out: Path) -> tuple[dict, Path]:
+    """:func:`summarize` the study's table and write its ``report.html``; returns (summary, path)."""
+    summary = summarize(study, plan, frame, wall_time_s, out)
+    return summary, study_report(Path(out), summary)
