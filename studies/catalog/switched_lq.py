@@ -3,7 +3,10 @@ convex relaxation are from the exact switched-LQR optimum.
 
 Over the horizon ``N`` and random 2-D switched LQ instances (2-3 modes,
 :func:`sensorplan.models.switched.random_switched_lq`, one instance per
-replicate seed) each point solves the problem exactly
+replicate seed; ``problem = "random"``) and the hybrid power system of Section 6.3
+at the same horizons (``problem = "chapter6"``, deterministic: its replicates repeat
+the row, and its states and modes are stored for the Fig. 6.2 panel) each point
+solves the problem exactly
 (:func:`sensorplan.solvers.switched.exact.solve_exact`, certified bounds), by SDRE
 forward-backward sweeps, by the convex MIQP in bonmin (time limit
 ``minlp_time_limit_s``; only up to ``MINLP_MAX_N``) and by its convex
@@ -21,21 +24,30 @@ import pandas as pd
 
 from sensorplan.models.switched import chapter6_example, random_switched_lq
 from sensorplan.studies.claims import wilson_interval
+from sensorplan.studies.store import load_arrays
 from sensorplan.studies.study import Claim, ClaimResult, Study
 
 MISS_TOL = 1e-6  # relative gap counted as "missed the optimum"
 MINLP_MAX_N = 10
 
 
+def instance(point, seed):
+    """The switched LQ problem of a row: a random instance of the seed, or the Section 6.3 example."""
+    N = int(point["horizon"])
+    if point.get("problem", "random") == "chapter6":
+        return chapter6_example(N=N)
+    return random_switched_lq(np.random.SeedSequence(seed), n_states=int(point["n_states"]), N=N)
+
+
 def run(point, seed):
-    """One random instance at horizon ``point["horizon"]``: costs, gaps and times of every method."""
+    """One instance at horizon ``point["horizon"]``: costs, gaps and times of every method."""
     from sensorplan.models.errors import SolverError
     from sensorplan.solvers.switched.shooting import solve_minlp, solve_relaxed
     from sensorplan.solvers.switched.sdre import solve_sdre
     from sensorplan.solvers.switched.exact import solve_exact
 
     N = int(point["horizon"])
-    problem = random_switched_lq(np.random.SeedSequence(seed), n_states=int(point["n_states"]), N=N)
+    problem = instance(point, seed)
     exact = solve_exact(problem)
     sdre = solve_sdre(problem)
     relaxed = solve_relaxed(problem, upper_bound=sdre.cost)
@@ -60,10 +72,18 @@ def run(point, seed):
                        minlp_time_s=minlp.solve_time_s, minlp_status=minlp.status)
         except SolverError as exc:
             row["minlp_status"] = exc.status
+    if point.get("problem", "random") == "chapter6":
+        row["arrays"] = {"exact_x": exact.x, "exact_modes": exact.modes, "sdre_x": sdre.x, "sdre_modes": sdre.modes}
     return row
 
 
+def _random_rows(results: pd.DataFrame) -> pd.DataFrame:
+    """The rows of random instances (the claims are about them)."""
+    return results[results["problem"] == "random"] if "problem" in results else results
+
+
 def _sdre_claim(results: pd.DataFrame) -> ClaimResult:
+    results = _random_rows(results)
     gaps = results["sdre_gap"].astype(float).to_numpy()
     missed = gaps > MISS_TOL
     k, n = int(missed.sum()), len(gaps)
@@ -81,6 +101,7 @@ def _sdre_claim(results: pd.DataFrame) -> ClaimResult:
 
 
 def _minlp_claim(results: pd.DataFrame) -> ClaimResult:
+    results = _random_rows(results)
     done = results[results["minlp_status"].astype(str) == "SUCCESS"]
     gaps = np.abs(done["minlp_gap"].astype(float).to_numpy())
     k, n = int((gaps <= MISS_TOL).sum()), len(gaps)
@@ -93,6 +114,7 @@ def _minlp_claim(results: pd.DataFrame) -> ClaimResult:
 
 
 def _relaxation_claim(results: pd.DataFrame) -> ClaimResult:
+    results = _random_rows(results)
     gaps = results["relaxed_gap"].astype(float).to_numpy()
     k, n = int((gaps <= 1e-9).sum()), len(gaps)
     return ClaimResult(
@@ -103,28 +125,35 @@ def _relaxation_claim(results: pd.DataFrame) -> ClaimResult:
 
 
 def _plots(results: pd.DataFrame, figures_dir) -> list:
-    from sensorplan.solvers.switched.sdre import solve_sdre
-    from sensorplan.solvers.switched.exact import solve_exact
+    """Gaps of the random instances against N, and the stored chapter-6 row of the longest horizon (Fig. 6.2)."""
     from sensorplan.studies.figures_switched import plot_gaps, plot_switched_states
 
     figures_dir = Path(figures_dir)
-    problem = chapter6_example()
-    exact, sdre = solve_exact(problem), solve_sdre(problem)
-    title = f"Exact switched-LQR optimum J* = {exact.cost:.4f} (cf. Fig. 6.2)\nSDRE (grey) J = {sdre.cost:.4f}"
-    paths = [plot_switched_states(exact.x, exact.modes, figures_dir / "switched_lq_states.png", title,
-                                  reference=(sdre.x, sdre.modes))]
-    if len(results):
-        paths.append(plot_gaps(results, figures_dir / "switched_lq_gaps.png"))
+    paths = []
+    example = results[results["problem"] == "chapter6"] if "problem" in results else results.iloc[:0]
+    if len(example):
+        row = example.loc[example["horizon"].astype(int).idxmax()]
+        arrays = load_arrays(figures_dir.parent, row["param_hash"])
+        title = (f"Exact switched-LQR optimum, N = {int(row['horizon'])}: J* = {row['exact_cost']:.4f} "
+                 f"(cf. Fig. 6.2, N = 100)\nSDRE (grey) J = {row['sdre_cost']:.4f}")
+        paths.append(plot_switched_states(arrays["exact_x"], arrays["exact_modes"],
+                                          figures_dir / "switched_lq_states.png", title,
+                                          reference=(arrays["sdre_x"], arrays["sdre_modes"])))
+    random_rows = _random_rows(results)
+    if len(random_rows):
+        paths.append(plot_gaps(random_rows, figures_dir / "switched_lq_gaps.png"))
     return paths
 
 
 STUDY = Study(
     name="switched-lq",
-    description=("Random 2-D switched LQ instances (2-3 modes) over the horizon N: relative cost gap of the "
+    description=("Random 2-D switched LQ instances (2-3 modes) and the Section 6.3 example over the horizon N: "
+                 "relative cost gap of the "
                  "dissertation's SDRE (6.19)-(6.20), bonmin on the convex MIQP and its relaxation to the exact "
                  "switched-Riccati optimum, and the solve time of each."),
-    grid={"horizon": [5, 10, 20, 30], "n_states": [2]},  # N = 40 has instances with sets of thousands
-    quick_grid={"horizon": [5, 20], "n_states": [2]},
+    grid={"problem": ["random", "chapter6"], "horizon": [5, 10, 20, 30],  # N = 40: sets of thousands
+          "n_states": [2]},
+    quick_grid={"problem": ["random", "chapter6"], "horizon": [5, 20], "n_states": [2]},
     run=run,
     replicates=20,
     quick_replicates=3,
@@ -132,4 +161,5 @@ STUDY = Study(
             Claim("bonmin on the convex MIQP attains the optimum", "ours", _minlp_claim),
             Claim("the convex relaxation is a lower bound", "ours", _relaxation_claim)),
     plots=(_plots,),
+    seed_ignores=("problem",),  # a random instance depends on (horizon, n_states, replicate) only
 )

@@ -1,8 +1,13 @@
 """The switched-lq study: run(point, seed) is pure and its claims evaluate on its rows."""
 import numpy as np
 import pandas as pd
+import pytest
 
+from sensorplan.models.switched import chapter6_example
+from sensorplan.solvers.switched.exact import solve_exact
+from sensorplan.studies import engine
 from sensorplan.studies.catalog.switched_lq import STUDY
+from sensorplan.studies.store import load_arrays
 
 
 def test_run_is_deterministic_and_consistent():
@@ -23,3 +28,19 @@ def test_claims_and_plots(tmp_path):
         assert isinstance(result.reproduced, bool) and np.isfinite(result.value)
     paths = STUDY.plots[0](results, tmp_path)
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
+
+
+def test_chapter6_rows_are_stored_and_drawn_from_the_store(tmp_path):
+    """The Section 6.3 example is a row like any other: its states come from the store, not a re-solve."""
+    plan = engine.make_plan(STUDY, quick=True, set_items=["horizon=12", "problem=random,chapter6"], replicates=1)
+    frame = engine.run_plan(plan, tmp_path, quiet=True).frame
+    example = frame[frame["problem"] == "chapter6"].iloc[0]
+    assert example["sdre_gap"] == pytest.approx(0.0, abs=1e-9)  # SDRE is exact on the example (Fig. 6.2)
+    arrays = load_arrays(tmp_path, example["param_hash"])
+    exact = solve_exact(chapter6_example(N=12))
+    np.testing.assert_array_equal(arrays["exact_x"], exact.x)
+    np.testing.assert_array_equal(arrays["exact_modes"], exact.modes)
+    assert example["exact_cost"] == exact.cost
+    assert [c.evaluate(frame).details.get("instances", 1) for c in STUDY.claims][0] == 1  # random rows only
+    paths = STUDY.plots[0](frame, tmp_path / "figures")
+    assert [p.name for p in paths] == ["switched_lq_states.png", "switched_lq_gaps.png"]
