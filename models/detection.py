@@ -52,7 +52,7 @@ import casadi as ca
 import numpy as np
 
 from sensorplan.models.errors import InputError
-from sensorplan.models.validation import as_array, symmetric_psd
+from sensorplan.models.validation import as_array, as_float, symmetric_psd
 
 DEFAULT_NODES = 20
 DEFAULT_PANELS = 4
@@ -216,16 +216,10 @@ def check_inputs(pose, mean, cov, alpha, gamma):
     pose = as_array("pose", pose, shape=(3,))
     mean = as_array("mean", mean, shape=(2,))
     cov = symmetric_psd("cov", cov, n=2, definite=True)
-    try:
-        alpha = float(alpha)
-    except (TypeError, ValueError):
-        raise InputError("alpha", f"expected a number, got {alpha!r}") from None
+    alpha = as_float("alpha", alpha)
     if not (0.0 < alpha <= 2.0 * math.pi + 1e-12) or not math.isfinite(alpha):
         raise InputError("alpha", f"opening angle must lie in (0, 2 pi], got {alpha}")
-    try:
-        gamma = float(gamma)
-    except (TypeError, ValueError):
-        raise InputError("gamma", f"expected a number, got {gamma!r}") from None
+    gamma = as_float("gamma", gamma)
     if not (gamma > 0.0) or not math.isfinite(gamma):
         raise InputError("gamma", f"radius must be positive and finite, got {gamma}")
     return pose, mean, cov, min(alpha, 2.0 * math.pi), gamma

@@ -123,10 +123,7 @@ def likelihood_table(field: str, value, n_theta: int | None = None) -> np.ndarra
 
 
 def _alpha(alpha) -> float:
-    try:
-        a = float(alpha)
-    except (TypeError, ValueError):
-        raise InputError("alpha", f"expected a number, got {alpha!r}") from None
+    a = validation.as_float("alpha", alpha)
     if not np.isfinite(a) or a <= 0:
         raise InputError("alpha", f"the Renyi order must be finite and > 0, got {alpha!r}")
     return a

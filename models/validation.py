@@ -57,6 +57,14 @@ def symmetric_psd(field: str, value, n: int | None = None, definite: bool = Fals
     return 0.5 * (arr + arr.T)
 
 
+def as_float(field: str, value) -> float:
+    """``float(value)``, or InputError naming ``field`` (ranges are the caller's to check)."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, f"expected a number, got {value!r}") from None
+
+
 def positive_int(field: str, value, minimum: int = 1) -> int:
     """An integer >= ``minimum``."""
     if isinstance(value, bool):

@@ -59,7 +59,7 @@ from sensorplan.models import unicycle
 from sensorplan.models.angles import wrap_angle
 from sensorplan.models.integrators import rk4
 from sensorplan.models.errors import InputError, SolverError
-from sensorplan.models.validation import as_array, positive_int
+from sensorplan.models.validation import as_array, as_float, positive_int
 from sensorplan.ocp.problem import OCP, FreeTime
 from sensorplan.ocp.solution import Solution
 
@@ -307,10 +307,7 @@ def _obstacles(obstacles) -> list[Polygon]:
 
 
 def _clearance(value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InputError("clearance", f"expected a number, got {value!r}") from None
+    value = as_float("clearance", value)
     if not math.isfinite(value) or value < 0:
         raise InputError("clearance", f"expected a non-negative distance, got {value}")
     return value

@@ -41,7 +41,8 @@ class _MaxAddTree:
 
     Iterative bottom-up tree: ``top[p]`` is the max over ``p``'s subtree of
     the adds applied at or below ``p``; ``pending[p]`` is the add applied to
-    the whole subtree at ``p``.  Hand-written (see module docstring).
+    the whole subtree at ``p``. The range add itself is written inline in the
+    sweep's hot loop. Hand-written (see module docstring).
     """
 
     def __init__(self, m: int):
@@ -55,37 +56,6 @@ class _MaxAddTree:
             self.top[leaf] = -np.inf
         for p in range(size - 1, 0, -1):
             self.top[p] = max(self.top[2 * p], self.top[2 * p + 1])
-
-    def add(self, lo: int, hi: int, value: float) -> None:
-        """Add ``value`` to slots ``lo, ..., hi - 1``."""
-        top, pending, size = self.top, self.pending, self.size
-        lo += size
-        hi += size
-        left, right = lo, hi - 1
-        while lo < hi:
-            if lo & 1:
-                top[lo] += value
-                if lo < size:
-                    pending[lo] += value
-                lo += 1
-            if hi & 1:
-                hi -= 1
-                top[hi] += value
-                if hi < size:
-                    pending[hi] += value
-            lo >>= 1
-            hi >>= 1
-        left >>= 1
-        right >>= 1
-        while left:
-            top[left] = max(top[2 * left], top[2 * left + 1]) + pending[left]
-            if right != left:
-                top[right] = max(top[2 * right], top[2 * right + 1]) + pending[right]
-            left >>= 1
-            right >>= 1
-
-    def max(self) -> float:
-        return self.top[1]
 
     def argmax(self) -> int:
         """The first slot holding the maximum."""
@@ -166,7 +136,7 @@ def max_weight_rectangle(points, weights, lx: float, ly: float) -> tuple[float, 
     tree = _MaxAddTree(len(ys))
     top, pending, size = tree.top, tree.pending, tree.size
 
-    def add(lo, hi, value):  # tree.add inlined: the sweep's hot loop
+    def add(lo, hi, value):  # the tree's range add of slots lo..hi-1, inlined in the sweep's hot loop
         lo += size
         hi += size
         left, right = lo >> 1, (hi - 1) >> 1
