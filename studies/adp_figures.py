@@ -22,11 +22,12 @@ def plot_cost_per_cycle(costs_per_seed: dict, optimum: float, path, title: str =
     return plots.save_figure(fig, Path(path).parent, Path(path).name)
 
 
-def plot_state_trajectories(trajectories: list, optimal_x: np.ndarray, optimal_modes, path,
+def plot_state_trajectories(x_per_cycle, modes_per_cycle, optimal_x: np.ndarray, optimal_modes, path,
                             cycles=(0, 1, 2, 3, 5)) -> Path:
     """Fig. 6.4: state trajectories x1-x2 of the ADP policy at some cycles against the optimal one.
 
-    ``trajectories[l]`` has ``.x`` (N+1, 2) and ``.modes`` (N,); mode 1 is drawn red, mode 2 blue.
+    ``x_per_cycle[l]`` (N+1, 2) and ``modes_per_cycle[l]`` (N,) are the states and 1-based modes
+    of cycle ``l``; mode 1 is drawn red, mode 2 blue.
     """
     plt = plots.pyplot()
     fig, ax = plt.subplots(figsize=(6, 5))
@@ -39,9 +40,8 @@ def plot_state_trajectories(trajectories: list, optimal_x: np.ndarray, optimal_m
 
     draw(np.asarray(optimal_x), optimal_modes, "--", 1.0, "exact optimum")
     for l in cycles:
-        if l < len(trajectories):
-            t = trajectories[l]
-            draw(t.x, t.modes, "-", 0.35 + 0.6 * l / max(cycles), f"ADP cycle {l}")
+        if l < len(x_per_cycle):
+            draw(np.asarray(x_per_cycle[l]), modes_per_cycle[l], "-", 0.35 + 0.6 * l / max(cycles), f"ADP cycle {l}")
     ax.set_xlabel("x1")
     ax.set_ylabel("x2")
     ax.set_title("State trajectories per cycle (cf. Fig. 6.4)\nred: mode 1, blue: mode 2", fontsize=10)

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.switched import chapter6_example
-from sensorplan.solvers.switched.adp.hybrid import PRESETS, ADPOptions, solve_switched_lq_adp
+from sensorplan.solvers.switched.adp.hybrid import PRESETS, ADPOptions, hybrid_adp
 from sensorplan.studies.claims import wilson_interval
 from sensorplan.studies.study import Claim, ClaimResult, Study
 
@@ -36,11 +36,11 @@ SENSOR_CYCLES = 40
 
 @lru_cache(maxsize=8)
 def reference(horizon: int):
-    """Exact optimum (cost, 1-based modes) of the chapter-6 example with horizon N."""
+    """Exact optimum of the chapter-6 example with horizon N: (cost, 1-based modes, states (N+1, n))."""
     from sensorplan.solvers.switched.exact import solve_exact
 
     sol = solve_exact(chapter6_example(N=horizon))
-    return float(sol.cost), tuple(int(m) for m in sol.modes)
+    return float(sol.cost), tuple(int(m) for m in sol.modes), sol.x
 
 
 def switching_instants(modes) -> list:
@@ -77,8 +77,8 @@ def run(point, seed) -> dict:
     if point.get("problem", "chapter6") == "sensor":
         return run_sensor(point, seed)
     horizon = int(point["horizon"])
-    optimum, optimal_modes = reference(horizon)
-    result = solve_switched_lq_adp(chapter6_example(N=horizon), options_for(point), seed=int(seed))
+    optimum, optimal_modes, optimal_x = reference(horizon)
+    result = hybrid_adp(chapter6_example(N=horizon), options_for(point), seed=int(seed), keep_trajectories=True)
     costs = np.array([h.cost for h in result.history])
     final_modes = result.history[-1].modes  # the last cycle's policy, as final_cost
     gaps = costs / optimum - 1
@@ -96,6 +96,10 @@ def run(point, seed) -> dict:
     }
     for l in range(MAX_CYCLES + 1):
         row[f"gap_c{l}"] = float(gaps[l]) if l < len(gaps) else float("nan")
+    if _at_section_6_3_settings(point):  # the states of every cycle, for Fig. 6.4
+        row["arrays"] = {"x_per_cycle": np.stack([r.x for r in result.trajectories]),
+                         "modes_per_cycle": np.stack([r.modes for r in result.trajectories]),
+                         "optimal_x": optimal_x, "optimal_modes": np.asarray(optimal_modes)}
     return row
 
 
@@ -114,8 +118,8 @@ def _sensor_model(horizon: int):
     return SwitchedSensor() if horizon >= 100 else SwitchedSensor(N=8, dt=0.5)
 
 
-def _is_sensor_point(point) -> bool:
-    """The sensor runs once per grid: at the default variant, learning rate 5e-2 and critic width 30."""
+def _at_section_6_3_settings(point) -> bool:
+    """The default variant at the learning rate (5e-2) and critic width (30) of Section 6.3."""
     return (point["variant"] == "default" and np.isclose(float(point["learning_rate"]), 5e-2)
             and int(point["critic_width"]) == 30)
 
@@ -123,9 +127,9 @@ def _is_sensor_point(point) -> bool:
 def run_sensor(point, seed) -> dict:
     """Hybrid ADP (preset ``"descent"``, actors started at ``u = (0.5, 0)``) on the nonlinear switched
     sensor: N = 20 for the full grid (horizon 100), N = 8 with small networks for the quick grid."""
-    from sensorplan.solvers.switched.adp.hybrid import hybrid_adp, preset
+    from sensorplan.solvers.switched.adp.hybrid import preset
 
-    if not _is_sensor_point(point):
+    if not _at_section_6_3_settings(point):  # the sensor runs once per grid
         return {"skipped": True}
     horizon = int(point["horizon"])
     quick = horizon < 100
@@ -253,22 +257,19 @@ def plot_costs(results: pd.DataFrame, figures_dir) -> list:
 
 
 def plot_trajectories(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 6.4 from one re-run (seed 0) at the default settings of the results' horizon."""
+    """Fig. 6.4 from the stored states of the first run at the settings of Section 6.3."""
     from pathlib import Path
 
-    from sensorplan.solvers.switched.adp.hybrid import hybrid_adp
-    from sensorplan.solvers.switched.exact import solve_exact
     from sensorplan.studies.adp_figures import plot_state_trajectories
+    from sensorplan.studies.store import load_arrays
 
-    rows = _default_rows(results)
-    if not len(rows):
+    rows = _lq_rows(results)
+    rows = rows[[_at_section_6_3_settings(r) for _, r in rows.iterrows()]] if len(rows) else rows
+    if not len(rows) or "param_hash" not in rows:
         return []
-    point = rows.iloc[0].to_dict()
-    lq = chapter6_example(N=int(point["horizon"]))
-    result = hybrid_adp(lq, options_for(point), seed=0, keep_trajectories=True)
-    exact = solve_exact(lq)
-    return [plot_state_trajectories(result.trajectories, exact.x, exact.modes,
-                                    Path(figures_dir) / "adp_state_trajectories.png")]
+    arrays = load_arrays(Path(figures_dir).parent, rows["param_hash"].iloc[0])
+    return [plot_state_trajectories(arrays["x_per_cycle"], arrays["modes_per_cycle"], arrays["optimal_x"],
+                                    arrays["optimal_modes"], Path(figures_dir) / "adp_state_trajectories.png")]
 
 
 STUDY = Study(
