@@ -1,7 +1,7 @@
 """Angles: the one angle wrap of the toolkit.
 
 Heading errors of the controllers (4.22), (4.27), bearing innovations of the EKF
-(4.99)-(4.103) and the goal headings of the OCP guesses are all wrapped here.
+(4.100)-(4.104) and the goal headings of the OCP guesses are all wrapped here.
 """
 from __future__ import annotations
 

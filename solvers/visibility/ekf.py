@@ -5,7 +5,7 @@ Prediction (4.105)-(4.106) uses the odometry reading as the control input and
 ``B_r Q_r B_r^T`` as robot process noise (NOTES on (4.101)); the update
 (4.100)-(4.104) stacks whichever range-bearing measurements are available this
 step (target and/or landmarks: the set changes with visibility), wraps the
-bearing innovations to [-pi, pi) and updates the covariance in Joseph form,
+bearing innovations to (-pi, pi] (:func:`sensorplan.models.angles.wrap_angle`) and updates the covariance in Joseph form,
 ``P = (I - K H) P (I - K H)^T + K R K^T``, which stays symmetric positive
 definite where the print's (4.104) need not. Every Jacobian (``Phi`` (4.98),
 ``B_r``, ``H`` replacing the wrong (4.107)) is CasADi AD of the models.
