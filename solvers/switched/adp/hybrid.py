@@ -542,18 +542,18 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tupl
 
     rng = np.random.default_rng(seed)
     gains = initial_policy(problem if isinstance(problem, SwitchedLQ) else None, options.init)
-    problem = mode_functions(problem)  # every function built once; the learner evaluates these
-    n, E, S = problem.n_states, problem.n_modes, options.n_init_samples
-    box = problem.state_box if problem.state_box is not None else 1.2 * np.abs(problem.x0)
+    functions = mode_functions(problem)  # every function built once; the learner evaluates these
+    n, E, S = functions.n_states, functions.n_modes, options.n_init_samples
+    box = functions.state_box if functions.state_box is not None else 1.2 * np.abs(functions.x0)
     box = np.maximum(box, 0.1 * max(np.max(box), 1e-9))
     samples = rng.uniform(-box, box, size=(S, n))
-    times = rng.integers(0, problem.N, size=S).astype(float)
-    learner = HybridADP(problem, options, _scales(problem, samples, gains), seed)
+    times = rng.integers(0, functions.N, size=S).astype(float)
+    learner = HybridADP(functions, options, _scales(functions, samples, gains), seed)
     nets = learner.nets
     if options.init == "constant":
         if learner.anchored:
             raise InputError("init", "a constant initial control needs anchor='none' (anchored actors are 0 at x = 0)")
-        bias = _output_bias(problem, learner.scales, options.init_control)
+        bias = _output_bias(functions, learner.scales, options.init_control)
 
     w = Weights(np.column_stack([nets.critic_net.initial_weights(rng) for _ in range(E)]),
                 np.column_stack([nets.actor_net.initial_weights(rng, 0.0 if gains is None else 1.0)
@@ -561,19 +561,19 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tupl
                 nets.mode_net.initial_weights(rng))
     XS, KS = samples.T, times.reshape(1, S)
     if gains is not None:
-        fit = regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], problem.n_controls,
+        fit = regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], functions.n_controls,
                                       learner.scales.u_scale, S)
         for nu in range(E):
             target = -(gains[nu] @ XS)
             w.actor[:, nu] = _adam(lambda wc: fit(wc, XS, KS, target), w.actor[:, nu], options.init_iterations)
     x = ca.SX.sym("x", n)
-    phi_x = ca.Function("phi_x", [x], [ca.gradient(problem.terminal(x), x)]).map(S)
+    phi_x = ca.Function("phi_x", [x], [ca.gradient(functions.terminal(x), x)]).map(S)
     lam_target = np.asarray(phi_x(XS))
     fit = regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
-        w.actor[-problem.n_controls:, :] = bias[:, None]
+        w.actor[-functions.n_controls:, :] = bias[:, None]
     learner.fit_mode_actor(w, *learner.greedy_labels(w))
     return learner, w
 
