@@ -5,8 +5,8 @@ Over the horizon ``N`` and random 2-D switched LQ instances (2-3 modes,
 :func:`sensorplan.models.switched.random_switched_lq`, one instance per
 replicate seed; ``problem = "random"``) and the hybrid power system of Section 6.3
 at the same horizons (``problem = "chapter6"``, deterministic: its replicates repeat
-the row, and its states and modes are stored for the Fig. 6.2 panel) each point
-solves the problem exactly
+the row, its states and modes are stored for the Fig. 6.2 panel, and it skips bonmin)
+each point solves the problem exactly
 (:func:`sensorplan.solvers.switched.exact.solve_exact`, certified bounds), by SDRE
 forward-backward sweeps, by the convex MIQP in bonmin (time limit
 ``minlp_time_limit_s``; only up to ``MINLP_MAX_N``) and by its convex
@@ -47,6 +47,7 @@ def run(point, seed):
     from sensorplan.solvers.switched.exact import solve_exact
 
     N = int(point["horizon"])
+    example = point.get("problem", "random") == "chapter6"
     problem = instance(point, seed)
     exact = solve_exact(problem)
     sdre = solve_sdre(problem)
@@ -64,7 +65,7 @@ def run(point, seed):
         "minlp_cost": float("nan"), "minlp_gap": float("nan"), "minlp_time_s": float("nan"),
         "minlp_status": "skipped",
     }
-    if N <= MINLP_MAX_N:
+    if N <= MINLP_MAX_N and not example:  # bonmin needs 30 s on the example at N = 10, once per replicate
         try:
             minlp = solve_minlp(problem, time_limit_s=float(point.get("minlp_time_limit_s", 60.0)),
                                 upper_bound=sdre.cost)
@@ -72,7 +73,7 @@ def run(point, seed):
                        minlp_time_s=minlp.solve_time_s, minlp_status=minlp.status)
         except SolverError as exc:
             row["minlp_status"] = exc.status
-    if point.get("problem", "random") == "chapter6":
+    if example:
         row["arrays"] = {"exact_x": exact.x, "exact_modes": exact.modes, "sdre_x": sdre.x, "sdre_modes": sdre.modes}
     return row
 
