@@ -71,9 +71,9 @@ def _relaxed(problem, args):
 
 
 def _adp(problem, args):
-    """Hybrid ADP with the default :class:`ADPOptions`; its JSON adds ``cycles`` and ``history``
-    (per cycle: cost, modes, critic residual, discrete-actor fit accuracy). A diverged run is a
-    SolverError with status ``diverged``."""
+    """Hybrid ADP with the default :class:`ADPOptions`: the best policy of its cycles (modes, controls,
+    states, cost (6.17)); its JSON adds ``cycles`` and ``history`` (per cycle: cost, modes, critic
+    residual, discrete-actor fit accuracy). A diverged run is a SolverError with status ``diverged``."""
     from sensorplan.solvers.switched.adp.hybrid import solve_switched_lq_adp
 
     start = time.perf_counter()
