@@ -110,3 +110,9 @@ def test_bad_descent_options_raise_input_error():
         ADPOptions(cycle="descent", n_rollouts=2)
     with pytest.raises(InputError, match="init_control"):
         initialise(SwitchedSensor(N=4), ADPOptions(init="constant", init_control=(2.0, 0.0)), 0)
+
+
+def test_descent_cycle_builds_none_of_the_appendix_b_updates():
+    learner, w = initialise(SwitchedSensor(N=4, dt=0.5), preset("descent", **SMALL), seed=0)
+    DescentCycle(learner)(w, learner.simulate(w))
+    assert not {"dhp_terms", "critic_targets", "critic_gradient", "actor_gradient"} & set(vars(learner))
