@@ -20,7 +20,6 @@ import argparse
 import contextlib
 import logging
 import math
-import os
 import signal
 import sqlite3
 import sys
@@ -125,7 +124,8 @@ def guarded(main, argv: list[str]) -> int:
     except SystemExit as exc:  # argparse
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except KeyboardInterrupt as exc:
-        _with_sigint_ignored(lambda: report_failure(_interrupt_line(exc, argv), debug))
+        line = _interrupt_line(exc, argv)
+        _with_sigint_ignored(lambda: report_failure(line, debug))
         return 130
     except InputError as exc:
         return _fail(2, f"error: {exc}", debug)
