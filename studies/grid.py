@@ -33,6 +33,7 @@ MAX_ROWS = 1_000_000
 TASK_BYTES = 600
 MAX_INT = 2**63 - 1  # grid values, seeds: what SQLite, Parquet and numpy can hold
 CONFIG_KEYS = ("grid", "replicates", "seed")
+MAX_CONFIG_BYTES = 16 * 2**20
 
 
 @dataclass(frozen=True)
@@ -274,6 +275,9 @@ def read_config(path: str) -> dict:
     if suffix not in (".toml", ".yaml", ".yml", ".json"):
         raise InputError(field, "unknown config format; use .toml, .yaml/.yml or .json")
     try:
+        size = file.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise InputError(field, f"the file is {size} bytes; a config is at most {MAX_CONFIG_BYTES}")
         data = file.read_bytes()
     except OSError as exc:
         raise InputError(field, f"cannot read: {exc.strerror or exc}") from None

@@ -242,6 +242,7 @@ LAZY_FILES = {
     "config_deep.json": _write('{"grid": {"goal_x": ' + _deep(100_000) + "}}"),
     "config_garbage.toml": _write(bytes(range(256))),
     "config_grid_huge.toml": _write(_CONFIG_HUGE),
+    "config_huge_file.json": _sparse(17 * 2**20),
     "study_exit0.py": _write("import sys\nsys.exit(0)\n"),
     "study_exit1.py": _write("raise SystemExit(1)\n"),
     "study_raises.py": _write("raise ValueError('no')\n"),
@@ -316,6 +317,7 @@ HOSTILE_CASES = [
      "replicates"),
     ("study-config-deep", "study run demo --config {d}/config_deep.json --out {d}/out", "--config"),
     ("study-config-binary", "study run demo --config {d}/config_garbage.toml --out {d}/out", "--config"),
+    ("study-config-17MB", "study run demo --config {d}/config_huge_file.json --out {d}/out", "--config"),
     ("study-config-grid-250-on-5-axes", "study run demo --config {d}/config_grid_huge.toml --out {d}/out",
      "--config"),
     # sizes of --set grids and counts
