@@ -414,7 +414,8 @@ def test_cli_rejects(argv, field, workdir, capfd):
     assert _listing(workdir) == before, "partial output left behind"
 
 
-SCRIPT_CASES = ["unicycle-obstacle-self-intersecting", "lq-indefinite-Q", "study-set-unknown-axis"]
+SCRIPT_CASES = ["unicycle-obstacle-self-intersecting", "lq-indefinite-Q", "study-set-unknown-axis",
+                "study-out-foreign-sqlite"]
 
 
 @pytest.mark.parametrize("case", SCRIPT_CASES)
