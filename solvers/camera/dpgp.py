@@ -21,7 +21,7 @@ from math import lgamma
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import cho_solve, solve_triangular
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.gp import GaussianProcess, fit_gp, se_kernel
@@ -82,43 +82,155 @@ class DPGPModel:
         return list(self.fields) + [self.base]
 
 
-def _logpdf_two_outputs(v: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> float:
-    chol = np.linalg.cholesky(cov)
-    r = solve_triangular(chol, v - mean, lower=True, check_finite=False)
-    m = v.shape[0]
-    return float(-0.5 * np.sum(r**2) - 2.0 * np.sum(np.log(np.diag(chol))) - m * np.log(2 * np.pi))
+def _gaussian_log_density(white: np.ndarray, chol: np.ndarray) -> float:
+    """``log N(v; mean, L L^T)`` of both outputs from ``white = L^{-1} (v - mean)`` and ``L``."""
+    return float(-0.5 * np.sum(white**2) - 2.0 * np.sum(np.log(np.diag(chol))) - white.shape[0] * np.log(2 * np.pi))
+
+
+class GibbsData:
+    """The sampler's fixed data: kernel matrix of all (thinned) measurements of all items.
+
+    Item ``j`` owns the contiguous rows ``slices[j]`` of ``kernel`` (n, n),
+    ``velocities`` (n, 2) and ``noise_var`` (n,).
+    """
+
+    def __init__(self, items: Sequence[TrackData], length_scale: float):
+        positions = np.vstack([item.positions for item in items])
+        bounds = np.cumsum([0] + [item.positions.shape[0] for item in items])
+        self.slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        self.rows = [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+        self.kernel = se_kernel(positions, positions, length_scale)
+        self.velocities = np.vstack([item.velocities for item in items])
+        self.noise_var = np.concatenate([item.noise_var for item in items])
+
+    def log_posterior(self, groups: Sequence[Sequence[int]], alpha: float) -> float:
+        """``log p(assignments, V | P)`` of a partition, a function of the partition alone.
+
+        Every field's marginal is refactored from its sorted members, so a
+        partition revisited with its members in another order scores the
+        same to the last bit (kept samples are compared with ``>``).
+        """
+        total = _log_crp([len(g) for g in groups], alpha)
+        for group in groups:
+            idx = np.concatenate([self.rows[j] for j in sorted(group)])
+            chol = np.linalg.cholesky(self.kernel[np.ix_(idx, idx)] + np.diag(self.noise_var[idx]))
+            total += _gaussian_log_density(solve_triangular(chol, self.velocities[idx], lower=True,
+                                                            check_finite=False), chol)
+        return total
+
+    def prior_block(self, j: int) -> np.ndarray:
+        """``K(P_j, P_j) + diag(sigma_j^2)``."""
+        r = self.slices[j]
+        return self.kernel[r, r] + np.diag(self.noise_var[r])
+
+    def log_prior_marginal(self, j: int) -> float:
+        """``log p(V_j | P_j)`` under ``GP_0``."""
+        chol = np.linalg.cholesky(self.prior_block(j))
+        white = solve_triangular(chol, self.velocities[self.slices[j]], lower=True, check_finite=False)
+        return _gaussian_log_density(white, chol)
 
 
 class _Cluster:
-    """Cached Cholesky factor of one field's stacked data (mutable sampler state).
+    """One field's members with the Cholesky factor of their stacked data (mutable sampler state).
 
-    ``kernel`` is the kernel matrix of all (thinned) measurements of all
-    items, computed once per fit; ``rows[j]`` indexes item ``j``'s rows.
+    ``chol`` is the lower factor ``L`` of ``K(P, P) + diag(sigma^2)`` of the
+    members' rows (in joining order), ``proj = L^{-1} K(P, P_all)`` the
+    whitened kernel against every item's rows and ``white_v = L^{-1} V``.
+    With them a non-member's predictive (the GP conditional) is a slice and
+    two small products, and a member's leave-one-out predictive follows from
+    ``L^{-1}`` of its own columns, so the usual Gibbs move (an item staying in
+    its field) changes nothing.  A joining item borders the factor with its
+    predictive factor (one step of the bordered Cholesky algorithm); a
+    leaving item's rows are cut out and the trailing block is refactored
+    from the data (``A33 - L31 L31^T``), both in the numerically stable form.
     """
 
-    def __init__(self, members: list[int], data):
-        kernel, rows, v_all, s2_all = data
-        self.members = members
-        idx = np.concatenate([rows[j] for j in members])
-        self.idx, self.data = idx, data
-        self.chol = np.linalg.cholesky(kernel[np.ix_(idx, idx)] + np.diag(s2_all[idx]))
-        self.white_v = solve_triangular(self.chol, v_all[idx], lower=True, check_finite=False)
-        self.log_marginal = float(
-            -0.5 * np.sum(self.white_v**2) - 2.0 * np.sum(np.log(np.diag(self.chol))) - idx.size * np.log(2 * np.pi)
-        )
+    def __init__(self, members: list[int], data: GibbsData, idx, chol, proj, white_v):
+        self.members, self.data, self.idx = members, data, idx
+        self.chol, self.proj, self.white_v = chol, proj, white_v
+        self._predictive = None  # (j, mean, cov, cross) of the last non-member predictive
+        self._log_predictive: dict[int, float] = {}  # item -> log predictive density (the state is immutable)
 
-    def log_predictive(self, j: int) -> float:
-        kernel, rows, v_all, s2_all = self.data
-        r = rows[j]
-        w = solve_triangular(self.chol, kernel[np.ix_(self.idx, r)], lower=True, check_finite=False)
-        cov = kernel[np.ix_(r, r)] - w.T @ w + np.diag(s2_all[r])
-        return _logpdf_two_outputs(v_all[r], w.T @ self.white_v, cov)
+    @classmethod
+    def single(cls, j: int, data: GibbsData) -> "_Cluster":
+        chol = np.linalg.cholesky(data.prior_block(j))
+        r = data.slices[j]
+        proj = solve_triangular(chol, data.kernel[r], lower=True, check_finite=False)
+        white = solve_triangular(chol, data.velocities[r], lower=True, check_finite=False)
+        return cls([j], data, data.rows[j], chol, proj, white)
 
+    def _block(self, j: int) -> tuple[int, int]:
+        position = self.members.index(j)
+        a = sum(self.data.rows[m].size for m in self.members[:position])
+        return a, a + self.data.rows[j].size
 
-def _log_prior_marginal(j: int, data) -> float:
-    kernel, rows, v_all, s2_all = data
-    r = rows[j]
-    return _logpdf_two_outputs(v_all[r], np.zeros_like(v_all[r]), kernel[np.ix_(r, r)] + np.diag(s2_all[r]))
+    def predictive(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """Mean (m, 2) and covariance (m, m) of item ``j``'s velocities given the members other than ``j``."""
+        data, r = self.data, self.data.slices[j]
+        if j in self.members:  # leave-one-out: the block of (A^-1) at j's rows, via X = L^{-1} E_j
+            a, b = self._block(j)
+            unit = np.zeros((self.idx.size - a, b - a))
+            unit[np.arange(b - a), np.arange(b - a)] = 1.0
+            x = solve_triangular(self.chol[a:, a:], unit, lower=True, check_finite=False)
+            cov = np.linalg.inv(x.T @ x)
+            return data.velocities[r] - cov @ (x.T @ self.white_v[a:]), cov
+        cross = self.proj[:, r]
+        cov = data.kernel[r, r] + np.diag(data.noise_var[r]) - cross.T @ cross
+        mean = cross.T @ self.white_v
+        self._predictive = (j, mean, cov, cross)
+        return mean, cov
+
+    @staticmethod
+    def log_predictives(clusters: Sequence["_Cluster"], j: int) -> np.ndarray:
+        """``log p(V_j | P_j, E_k)`` for every cluster ``k`` (less ``j`` itself), the Gaussians batched.
+
+        A cluster's state never changes (updates return new clusters), so
+        each density is computed once per (cluster, item): after burn-in most
+        Gibbs moves leave every field as it was and cost only lookups.
+        """
+        missing = [c for c in clusters if j not in c._log_predictive]
+        if missing:
+            data = missing[0].data
+            means, covs = zip(*(c.predictive(j) for c in missing))
+            chol = np.linalg.cholesky(np.stack(covs))
+            white = np.linalg.solve(chol, data.velocities[data.slices[j]] - np.stack(means))
+            logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+            values = -0.5 * np.sum(white**2, axis=(1, 2)) - logdet - chol.shape[1] * np.log(2 * np.pi)
+            for c, value in zip(missing, values):
+                c._log_predictive[j] = float(value)
+        return np.array([c._log_predictive[j] for c in clusters])
+
+    def joined(self, j: int) -> "_Cluster":
+        """The cluster with item ``j`` appended."""
+        if self._predictive is None or self._predictive[0] != j:
+            self.predictive(j)
+        _, mean, cov, cross = self._predictive
+        data, r = self.data, self.data.slices[j]
+        factor = np.linalg.cholesky(cov)
+        n, m = self.chol.shape[0], factor.shape[0]
+        chol = np.zeros((n + m, n + m))
+        chol[:n, :n], chol[n:, :n], chol[n:, n:] = self.chol, cross.T, factor
+        proj = solve_triangular(factor, data.kernel[r] - cross.T @ self.proj, lower=True, check_finite=False)
+        white = solve_triangular(factor, data.velocities[r] - mean, lower=True, check_finite=False)
+        return _Cluster(self.members + [j], data, np.concatenate([self.idx, data.rows[j]]), chol,
+                        np.vstack([self.proj, proj]), np.vstack([self.white_v, white]))
+
+    def without(self, j: int) -> "_Cluster":
+        """The cluster with member ``j`` removed (at least one member must remain)."""
+        data = self.data
+        a, b = self._block(j)
+        tail = self.idx[b:]
+        l31 = self.chol[b:, :a]
+        trailing = np.linalg.cholesky(data.kernel[np.ix_(tail, tail)] + np.diag(data.noise_var[tail]) - l31 @ l31.T)
+        proj = solve_triangular(trailing, data.kernel[tail] - l31 @ self.proj[:a], lower=True, check_finite=False)
+        white = solve_triangular(trailing, data.velocities[tail] - l31 @ self.white_v[:a], lower=True,
+                                 check_finite=False)
+        keep = np.r_[0:a, b:self.idx.size]
+        chol = self.chol[np.ix_(keep, keep)]
+        chol[a:, a:] = trailing
+        position = self.members.index(j)
+        return _Cluster(self.members[:position] + self.members[position + 1:], data, self.idx[keep], chol,
+                        np.vstack([self.proj[:a], proj]), np.vstack([self.white_v[:a], white]))
 
 
 def _log_crp(sizes: Sequence[int], alpha: float) -> float:
@@ -169,57 +281,68 @@ def fit_dpgp(tracks: Sequence[TrackData], rng, settings: GibbsSettings = GibbsSe
     if not tracks:
         return prior_model(s)
     items = [t.thinned(s.max_points) for t in tracks]
-    ell = s.length_scale
-    p_all = np.vstack([item.positions for item in items])
-    sizes = np.cumsum([0] + [item.positions.shape[0] for item in items])
-    rows = [np.arange(a, b) for a, b in zip(sizes[:-1], sizes[1:])]
-    data = (se_kernel(p_all, p_all, ell), rows, np.vstack([item.velocities for item in items]),
-            np.concatenate([item.noise_var for item in items]))
-    log_new = [_log_prior_marginal(j, data) for j in range(len(items))]
-
-    clusters: list[_Cluster] = []
-    label = np.full(len(items), -1)
-
-    def assign(j: int) -> None:
-        logp = [np.log(len(c.members)) + c.log_predictive(j) for c in clusters]
-        logp.append(np.log(s.alpha) + log_new[j])
-        logp = np.array(logp)
-        prob = np.exp(logp - logp.max())
-        k = int(rng.choice(len(prob), p=prob / prob.sum()))
-        if k == len(clusters):
-            clusters.append(_Cluster([j], data))
-        else:
-            clusters[k] = _Cluster(clusters[k].members + [j], data)
-        label[j] = k
-
-    def remove(j: int) -> None:
-        k = label[j]
-        members = [m for m in clusters[k].members if m != j]
-        if members:
-            clusters[k] = _Cluster(members, data)
-        else:
-            clusters.pop(k)
-            label[label > k] -= 1
-        label[j] = -1
-
-    for j in rng.permutation(len(items)):  # sequential CRP initialisation
-        assign(int(j))
-    best, best_lp = None, -np.inf
-    total = s.burn_in + s.samples * s.thinning
-    for sweep in range(1, total + 1):
-        for j in rng.permutation(len(items)):
-            remove(int(j))
-            assign(int(j))
-        if sweep > s.burn_in and (sweep - s.burn_in) % s.thinning == 0:
-            lp = _log_crp([len(c.members) for c in clusters], s.alpha) + sum(c.log_marginal for c in clusters)
-            if lp > best_lp:
-                best, best_lp = [list(c.members) for c in clusters], lp
+    best, best_lp = sample_assignments(GibbsData(items, s.length_scale), rng, s)
     labels = np.empty(len(items), int)
     for k, members in enumerate(best):
         labels[members] = k
-    base = fit_gp(np.zeros((0, 2)), np.zeros((0, 2)), 1.0, ell)
+    base = fit_gp(np.zeros((0, 2)), np.zeros((0, 2)), 1.0, s.length_scale)
     counts = np.array([len(m) for m in best])
     return DPGPModel(_fit_fields(tracks, best, s), counts, s.alpha, base, labels, float(best_lp))
+
+
+def sample_assignments(data: GibbsData, rng, s: GibbsSettings, cluster_type=_Cluster):
+    """The Gibbs chain over assignments; returns the kept partition of highest joint posterior and its log value.
+
+    ``cluster_type`` builds and updates the per-field state (``single``,
+    ``log_predictives``, ``joined``, ``without``); the tests pass a
+    refactoring reference with the same interface.
+    """
+    n_items = len(data.slices)
+    log_new = [data.log_prior_marginal(j) for j in range(n_items)]
+    clusters: list = []
+    label = np.full(n_items, -1)
+
+    def choose(j: int, candidates: list, sizes: list) -> int:
+        logp = np.append(np.log(sizes) + cluster_type.log_predictives(candidates, j), np.log(s.alpha) + log_new[j])
+        prob = np.exp(logp - logp.max())
+        return int(rng.choice(len(prob), p=prob / prob.sum()))
+
+    def add(j: int, k: int) -> None:
+        if k == len(clusters):
+            clusters.append(cluster_type.single(j, data))
+        else:
+            clusters[k] = clusters[k].joined(j)
+        label[j] = k
+
+    def move(j: int) -> None:
+        """One Gibbs update of item ``j``: the CRP over the other items' fields; leaves unchanged if it stays."""
+        old = label[j]
+        alone = len(clusters[old].members) == 1
+        candidates = [c for k, c in enumerate(clusters) if not (alone and k == old)]
+        sizes = [len(c.members) - (c is clusters[old]) for c in candidates]
+        k = choose(j, candidates, sizes)
+        if k == old and not alone:
+            return
+        if alone:
+            clusters.pop(old)
+            label[label > old] -= 1
+        else:
+            clusters[old] = clusters[old].without(j)
+        add(j, k)
+
+    for j in rng.permutation(n_items):  # sequential CRP initialisation
+        j = int(j)
+        add(j, choose(j, clusters, [len(c.members) for c in clusters]))
+    best, best_lp = None, -np.inf
+    total = s.burn_in + s.samples * s.thinning
+    for sweep in range(1, total + 1):
+        for j in rng.permutation(n_items):
+            move(int(j))
+        if sweep > s.burn_in and (sweep - s.burn_in) % s.thinning == 0:
+            lp = data.log_posterior([c.members for c in clusters], s.alpha)
+            if lp > best_lp:
+                best, best_lp = [list(c.members) for c in clusters], lp
+    return best, best_lp
 
 
 def association_probabilities(model: DPGPModel, track: TrackData | None) -> np.ndarray:

@@ -3,7 +3,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from sensorplan.models.velocity_fields import N_FIELDS, ZOOM_LEVELS, measure, simulate_trajectory, velocity
-from sensorplan.solvers.camera.dpgp import GibbsSettings, TrackData, association_probabilities, fit_dpgp
+from sensorplan.solvers.camera.dpgp import (GibbsData, GibbsSettings, TrackData, _Cluster, association_probabilities,
+                                            fit_dpgp, sample_assignments)
 
 
 def _track(field, rng, zoom=ZOOM_LEVELS[0]):
@@ -44,3 +45,36 @@ def test_gibbs_recovers_four_fields():
     w = association_probabilities(model, _track(2, rng))
     field_of_truth = np.bincount(model.assignments[truth == 2]).argmax()
     assert w.argmax() == field_of_truth and abs(w.sum() - 1) < 1e-12
+
+
+def _gibbs_data(seed, per_field=6):
+    rng = np.random.default_rng(seed)
+    tracks = [_track(int(f), rng).thinned(8) for f in np.repeat(np.arange(N_FIELDS), per_field)]
+    return GibbsData(tracks, GibbsSettings().length_scale)
+
+
+def test_block_updated_clusters_match_refactoring(reference_dpgp):
+    data = _gibbs_data(1)
+    fast, slow = _Cluster.single(0, data), reference_dpgp.RefactoringCluster.single(0, data)
+    steps = [("join", j) for j in (3, 7, 12, 20, 5)] + [("leave", j) for j in (7, 0, 20)] + [("join", 9)]
+    for action, j in steps:
+        if action == "join":
+            np.testing.assert_allclose(_Cluster.log_predictives([fast], j), [slow.log_predictive(j)], rtol=1e-9)
+            fast, slow = fast.joined(j), slow.joined(j)
+        else:
+            fast, slow = fast.without(j), slow.without(j)
+        assert fast.members == slow.members
+        np.testing.assert_allclose(fast.chol, slow.chol, atol=1e-10)
+        np.testing.assert_allclose(fast.white_v, slow.white_v, atol=1e-10)
+    for j in (1, 2, 23, 3, 12, 9):  # non-members, then leave-one-out of members
+        np.testing.assert_allclose(_Cluster.log_predictives([fast], j), [slow.log_predictive(j)], rtol=1e-9)
+
+
+def test_gibbs_chain_matches_the_refactoring_reference(reference_dpgp):
+    settings = GibbsSettings(burn_in=15, samples=4, thinning=2)
+    for seed in (2, 3):
+        data = _gibbs_data(seed)
+        fast = sample_assignments(data, np.random.default_rng(seed), settings)
+        slow = reference_dpgp.sample_assignments(data, np.random.default_rng(seed), settings)
+        assert {frozenset(g) for g in fast[0]} == {frozenset(g) for g in slow[0]}
+        assert fast[1] == slow[1]  # the kept sample's score is refactored from the partition

@@ -1,0 +1,90 @@
+"""Fast study kernels against their slow reference implementations, side by side in one process.
+
+    python benchmarks/bench_kernels.py [--only dpgp ...] [--repeats 3] [--json]
+
+Each kernel is timed with its reference on the same inputs (median of
+``--repeats`` runs, alternating fast and reference) and the script checks the
+two agree before printing ``speedup = reference_s / fast_s``. The references
+are the ones the tests check against (``tests/*/reference_*.py``).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sensorplan.studies.blas import single_threaded_blas
+
+TESTS = Path(__file__).resolve().parents[1] / "tests"
+
+
+def load_reference(family: str, name: str):
+    spec = importlib.util.spec_from_file_location(f"{family}_{name}", TESTS / family / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def time_pair(fast, slow, repeats: int) -> tuple[float, float, object, object]:
+    fast_s, slow_s = [], []
+    for _ in range(repeats):
+        for call, times in ((fast, fast_s), (slow, slow_s)):
+            start = time.perf_counter()
+            out = call()
+            times.append(time.perf_counter() - start)
+            if call is fast:
+                fast_out = out
+            else:
+                slow_out = out
+    return statistics.median(fast_s), statistics.median(slow_s), fast_out, slow_out
+
+
+def bench_dpgp(repeats: int) -> dict:
+    """Collapsed Gibbs chain of camera-ekl-map's MIP training set (80 sweeps)."""
+    from sensorplan.solvers.camera.dpgp import GibbsData, GibbsSettings, sample_assignments
+    from sensorplan.solvers.camera.mission import prior_tracks
+
+    reference = load_reference("camera", "reference_dpgp")
+    settings = GibbsSettings(burn_in=40, samples=8, thinning=5)
+    tracks = prior_tracks("MIP", np.random.default_rng(7))
+    data = GibbsData([t.thinned(settings.max_points) for t in tracks], settings.length_scale)
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: sample_assignments(data, np.random.default_rng(1), settings),
+        lambda: reference.sample_assignments(data, np.random.default_rng(1), settings), repeats)
+    assert fast[1] == slow[1] and {frozenset(g) for g in fast[0]} == {frozenset(g) for g in slow[0]}, \
+        "the block-updated chain left the reference chain"
+    return {"kernel": "dpgp Gibbs chain", "size": f"{len(tracks)} tracks, 80 sweeps", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="+", choices=list(BENCHES))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    single_threaded_blas()
+    results = []
+    for name, bench in BENCHES.items():
+        if args.only and name not in args.only:
+            continue
+        row = bench(args.repeats)
+        row["speedup"] = row["reference_s"] / row["fast_s"]
+        results.append(row)
+        if not args.json:
+            print(f"{row['kernel']:28s} {row['size']:34s} fast {row['fast_s']:8.3f} s  "
+                  f"reference {row['reference_s']:8.3f} s  speedup {row['speedup']:5.2f}", flush=True)
+    if args.json:
+        print(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
