@@ -10,6 +10,7 @@ are the ones the tests check against (``tests/*/reference_*.py``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import json
 import statistics
@@ -62,7 +63,43 @@ def bench_dpgp(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
-BENCHES = {"dpgp": bench_dpgp}
+def bench_simulate(repeats: int) -> dict:
+    """The IP closed loop (4.22)-(4.27) from ip-roadmap's trapped start, 40 s at 20 Hz (one
+    ``converge`` chunk of the escape-chain estimate)."""
+    from sensorplan.solvers.potential.controller import simulate_team, team_step
+    from sensorplan.studies.catalog.ip_roadmap import trapped_state
+
+    reference = load_reference("potential", "reference_simulation")
+    ws, loop, tr = trapped_state("concave")  # the loop's team step compiled (unless SENSORPLAN_COMPILE=0)
+    machine = dataclasses.replace(loop, team=team_step(loop.step, 1))  # evaluated by the SX virtual machine
+    start = [tr.chi[0]]
+    fast_s, slow_s, fast, slow = time_pair(lambda: simulate_team(loop, ws, start, 40.0),
+                                           lambda: reference.simulate_team(machine, ws, start, 40.0), repeats)
+    assert np.array_equal(fast[0].chi, slow[0].chi) and np.array_equal(fast[0].u, slow[0].u)
+    return {"kernel": "IP closed-loop simulate", "size": f"{len(fast[0].t)} steps, 1 robot, {loop.team.class_name()}",
+            "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_team(repeats: int) -> dict:
+    """A treasure-hunt team of three (27 targets, 17 obstacles), 20 s."""
+    from sensorplan.solvers.potential.controller import closed_loop_for, simulate_team, team_step
+    from sensorplan.solvers.potential.treasure_hunt import IP_PARAMETERS, draw_scenario
+
+    reference = load_reference("potential", "reference_simulation")
+    scenario = draw_scenario(np.random.default_rng(3), 27, 17)
+    loop = closed_loop_for(scenario.workspace, n_robots=3, params=IP_PARAMETERS)
+    machine = dataclasses.replace(loop, team=team_step(loop.step, 3))
+    args = (scenario.workspace, list(scenario.starts), 20.0)
+    fast_s, slow_s, fast, slow = time_pair(lambda: simulate_team(loop, *args, assigned=scenario.assigned),
+                                           lambda: reference.simulate_team(machine, *args,
+                                                                           assigned=scenario.assigned), repeats)
+    assert all(np.array_equal(a.chi, b.chi) for a, b in zip(fast, slow))
+    return {"kernel": "IP team simulate", "size": f"3 robots, 400 steps, {loop.team.class_name()}", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team}
 
 
 def main(argv=None) -> None:

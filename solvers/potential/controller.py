@@ -38,6 +38,7 @@ from shapely import Point
 from sensorplan.models import unicycle
 from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.geometry import Robot, TargetGoal, Workspace, dilated_c_target, in_c_target, target_goal
+from sensorplan.ocp.codegen import compiled
 from sensorplan.models.potential import (PotentialParameters, classical_potential, convex_polygon_distance2,
                                          pack_convex_polygon, pack_obstacles, potential_from_distances,
                                          slot_distances, target_factor)
@@ -274,7 +275,7 @@ def closed_loop(n_targets: int, robot: Robot = Robot(), params: PotentialParamet
     derivatives = ca.Function("ip_potential", [chi, *params_in[:1], *params_in[2:7]], far_outputs,
                               ["chi", names[0], *names[2:7]],
                               ["U", "grad", "hess", "alpha", "alpha_dot", "alpha_dot_ad"])
-    team = team_step(step, n_others + 1)
+    team = compiled(team_step(step, n_others + 1))  # evaluated every step of every simulation
     return ClosedLoop(rhs, step, derivatives, team, M, n_others, n_slots, n_vertices, n_dilated, robot, params,
                       gains, bounds)
 
@@ -334,10 +335,16 @@ class TeamStepper:
          self.clearance) = (arrays[name].reshape(self.R, -1) for name in per_robot)
         self.dt, self.V, self.size = arrays["dt"], arrays["V"], arrays["size"]
 
+        self.out = tuple(a.reshape(self.R, -1) for a in self._outputs)  # views, overwritten by every call
+
     def __call__(self) -> tuple[np.ndarray, ...]:
         """``(chi_next (R, 4), u (R, 2), mode, lyap, lyap_dot, rho (R, 1))`` at the current inputs."""
         self._eval()
-        return tuple(a.reshape(self.R, -1).copy() for a in self._outputs)
+        return tuple(a.copy() for a in self.out)
+
+    def evaluate(self) -> None:
+        """Evaluate into :attr:`out` (no copies)."""
+        self._eval()
 
 
 def closed_loop_for(workspace: Workspace, n_robots: int = 1, **options) -> ClosedLoop:
@@ -401,8 +408,11 @@ class TargetFinder:
         self.reach = float(np.max(np.linalg.norm(np.asarray(robot.fov), axis=1)))
 
     def seen(self, q, active) -> list[int]:
-        d = np.linalg.norm(self.centres - np.asarray(q)[:2], axis=1) - self.radii
-        cand = np.flatnonzero((d <= self.reach) & (np.asarray(active) > 0.5))
+        dx, dy = self.centres[:, 0] - q[0], self.centres[:, 1] - q[1]
+        near = np.sqrt(dx * dx + dy * dy) - self.radii <= self.reach  # the arithmetic of np.linalg.norm
+        if not near.any():
+            return []
+        cand = np.flatnonzero(near & (np.asarray(active) > 0.5))
         return [int(i) for i in cand if in_c_target(q, self.targets[i], self.robot)]
 
 
@@ -535,19 +545,32 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
         team.xi[r], team.beta[r], team.dilated[r] = goals[r]
         team.clearance[r] = yield_clearances(r, R, yield_clearance)  # standing robots come last: none
     n = int(round(t_final / dt))
-    records, alive = [], []  # per step: (R, 11) rows [t, chi, u, mode, lyap, lyap_dot, rho], robots stepped
+    records = np.zeros((n + 1, R, 11))  # per step and robot: [t, chi, u, mode, lyap, lyap_dot, rho]
+    alive = np.zeros((n + 1, R), bool)  # robots stepped
     measured = [{} for _ in range(R)]
     done = np.arange(R) >= moving
+    chi_next, u, mode, lyap, lyap_dot, rho = team.out
+    placed = [None] * R  # the packed obstacles last written to each robot's slots
     t = 0.0
+    last = n
     for k in range(n + 1):
         team.chi[:] = chis
-        team.active[:] = unclassified * mask
+        np.multiply(unclassified, mask, out=team.active)
         for r in range(R):
-            team.slots[r] = slots[r].near(chis[r])
-        chi_next, u, mode, lyap, lyap_dot, rho = team()
-        records.append(np.hstack([np.full((R, 1), t), chis, u, mode, lyap, lyap_dot, rho]))
-        alive.append(~done)
-        team.was_near[:] = np.where(done[:, None], team.was_near, mode)
+            packed = slots[r].near(chis[r])
+            if packed is not placed[r]:
+                team.slots[r], placed[r] = packed, packed
+        team.evaluate()
+        row = records[k]
+        row[:, 0] = t
+        row[:, 1:5] = chis
+        row[:, 5:7] = u
+        row[:, 7:8], row[:, 8:9], row[:, 9:10], row[:, 10:11] = mode, lyap, lyap_dot, rho
+        alive[k] = ~done
+        if done.any():
+            team.was_near[:] = np.where(done[:, None], team.was_near, mode)
+        else:
+            team.was_near[:] = mode
         replan = False
         if measure:
             for r in np.flatnonzero(~done):
@@ -560,17 +583,18 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
                 if not np.any(unclassified * mask[r] > 0.5):
                     done[r] = True
         if k == n or done.all():
+            last = k
             break
         if replan:  # goals and the potential change: recompute this step's controls
             for r in np.flatnonzero(~done):
                 goals[r] = plan(chis[r])
                 team.xi[r], team.beta[r], team.dilated[r] = goals[r]
                 team.was_near[r] = 0.0
-            team.active[:] = unclassified * mask
-            chi_next = team()[0]
-        chis = np.where(done[:, None], chis, chi_next)
+            np.multiply(unclassified, mask, out=team.active)
+            team.evaluate()
+        chis = np.where(done[:, None], chis, chi_next) if done.any() else chi_next.copy()
         t += dt
-    records, alive = np.array(records), np.array(alive)
+    records, alive = records[:last + 1], alive[:last + 1]
     return [_trajectory(records[alive[:, r], r], measured[r]) for r in range(moving)]
 
 

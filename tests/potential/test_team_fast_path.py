@@ -128,3 +128,28 @@ def test_single_robot_and_classical_team_match_per_robot_loop():
     starts = [np.r_[geo.free_configuration(rng, ws, geo.Robot()), 0.0] for _ in range(3)]
     loop3 = closed_loop_for(ws, n_robots=3, kind="classical")
     _assert_same(simulate_team(loop3, ws, starts, 10.0), reference_simulate_team(loop3, ws, starts, 10.0))
+
+
+def _bitwise_same(fast, slow):
+    assert len(fast) == len(slow)
+    for a, b in zip(fast, slow):
+        for name in ("t", "chi", "u", "mode", "lyap", "lyap_dot", "rho"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert a.measured == b.measured
+
+
+def test_preallocated_loop_is_bitwise_the_stacking_loop(reference_simulation):
+    """The time loop without per-step stacking and copies gives the same bits: a team with
+    assignments and replans, a single robot stopping at its first measurement, and standing robots."""
+    scenario = draw_scenario(np.random.default_rng(3), 27, 17)
+    ws, starts = scenario.workspace, list(scenario.starts)
+    loop3 = closed_loop_for(ws, n_robots=3, params=IP_PARAMETERS)
+    _bitwise_same(simulate_team(loop3, ws, starts, 12.0, assigned=scenario.assigned),
+                  reference_simulation.simulate_team(loop3, ws, starts, 12.0, assigned=scenario.assigned))
+    loop1 = closed_loop_for(ws, params=IP_PARAMETERS)
+    _bitwise_same([simulate(loop1, ws, starts[0], 15.0, stop_when_measured=True)],
+                  reference_simulation.simulate_team(loop1, ws, [starts[0]], 15.0, stop_when_measured=True))
+    standing = [starts[1][:2], starts[2][:2]]
+    loop_standing = closed_loop_for(ws, n_robots=3, params=IP_PARAMETERS)
+    _bitwise_same(simulate_team(loop_standing, ws, [starts[0]], 8.0, standing=standing),
+                  reference_simulation.simulate_team(loop_standing, ws, [starts[0]], 8.0, standing=standing))

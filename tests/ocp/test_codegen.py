@@ -1,0 +1,39 @@
+"""Compiled CasADi functions give the virtual machine's numbers bit for bit."""
+import numpy as np
+import pytest
+
+from sensorplan.ocp import codegen
+from sensorplan.solvers.potential import controller
+from sensorplan.solvers.potential.scenarios import concave_obstacle
+
+
+@pytest.fixture
+def compiling(monkeypatch, tmp_path):
+    if codegen.shutil.which("cc") is None and codegen.shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("SENSORPLAN_COMPILE", "1")
+    monkeypatch.setenv("SENSORPLAN_CACHE", str(tmp_path))
+    return tmp_path
+
+
+def test_compiled_closed_loop_step_is_bitwise_the_virtual_machine(compiling):
+    ws, start = concave_obstacle()
+    loop = controller.closed_loop_for(ws)
+    machine = controller.team_step(loop.step, 1)
+    fast = codegen.compiled(machine)
+    assert fast.class_name() == "External" and list(compiling.rglob("*.so"))
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        args = [rng.uniform(-3, 3, machine.size_in(i)) for i in range(machine.n_in())]
+        for a, b in zip(machine(*args), fast(*args)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    again = codegen.compiled(machine)  # from the cache: no second library
+    assert len(list(compiling.rglob("*.so"))) == 1 and again.class_name() == "External"
+    assert codegen.compiled(fast) is fast
+
+
+def test_no_compiler_returns_the_function(monkeypatch):
+    monkeypatch.setenv("SENSORPLAN_COMPILE", "0")
+    ws, _ = concave_obstacle()
+    machine = controller.team_step(controller.closed_loop_for(ws).step, 1)
+    assert codegen.compiled(machine) is machine
