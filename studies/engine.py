@@ -241,6 +241,11 @@ def execute_remote(study_name: str, payload: bytes, point: Mapping, seed: int) -
     return execute(study_name, run, point, seed)
 
 
+def execute_chunk_remote(study_name: str, payload: bytes, items: Sequence[tuple]) -> list[dict]:
+    """:func:`execute_remote` of several ``(point, seed)`` rows in one Dask task (tiny rows, chunked)."""
+    return [execute_remote(study_name, payload, point, seed) for point, seed in items]
+
+
 def execute(study_name: str, run, point: Mapping, seed: int) -> dict:
     """Run one (point, seed), on whichever process; never raises for the study's own errors."""
     start = time.perf_counter()
@@ -394,34 +399,104 @@ def _results(study: Study, todo: list, client):
     from dask.distributed import as_completed
 
     payload = cloudpickle.dumps(study.run)
-    # a bounded window of tasks in flight: the scheduler never holds a huge sweep at once,
-    # and an interrupted parent leaves little work behind
-    window = max(32, 4 * sum(client.nthreads().values()))
-    remaining = iter(todo)
+    workers = sorted(client.nthreads())
+    chunks = Chunker(todo, max(1, sum(client.nthreads().values())), groups_of(study, todo))
+    home = {}  # group -> the worker it is kept on (its per-process caches stay warm)
     futures: dict = {}
     completed = as_completed()
 
     def submit_next() -> None:
-        task = next(remaining, None)
-        if task is not None:
-            future = client.submit(execute_remote, study.name, payload, task.point, task.seed, pure=False)
-            futures[future] = task
-            completed.add(future)
+        chunk = chunks.next()
+        if chunk is None:
+            return
+        group, tasks = chunk
+        where = {}
+        if group is not None and workers:
+            home.setdefault(group, workers[len(home) % len(workers)])
+            where = {"workers": [home[group]], "allow_other_workers": True}
+        items = [(task.point, task.seed) for task in tasks]
+        future = client.submit(execute_chunk_remote, study.name, payload, items, pure=False, **where)
+        futures[future] = tasks
+        completed.add(future)
 
-    for _ in range(window):
+    # a bounded window of chunks in flight: the scheduler never holds a huge sweep at once,
+    # and an interrupted parent leaves little work behind
+    for _ in range(max(4, 2 * chunks.slots)):
         submit_next()
     try:
         for future in completed:
-            task = futures.pop(future)
+            tasks = futures.pop(future)
             if future.status == "error":
                 exc = future.exception()
-                record = {"study": study.name, "status": "failed", "metrics": {}, "arrays": None,
-                          "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None}
+                records = [{"study": study.name, "status": "failed", "metrics": {}, "arrays": None,
+                            "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None} for _ in tasks]
             else:
-                record = future.result()
+                records = future.result()
             future.release()
+            chunks.observe(records)
             submit_next()
-            yield task, record
+            yield from zip(tasks, records)
     finally:
         for future in futures:
             future.cancel()
+
+
+def groups_of(study: Study, todo: list) -> list:
+    """Each task's group: the values of the study's ``shared_by`` axes (None: no grouping)."""
+    axes = tuple(getattr(study, "shared_by", ()) or ())
+    if not axes:
+        return [None] * len(todo)
+    return [tuple(task.point.get(axis) for axis in axes) for task in todo]
+
+
+class Chunker:
+    """Cuts the pending rows into Dask tasks of useful size.
+
+    The first ``slots`` chunks are single rows; then a chunk holds as many rows
+    as fit in :attr:`TARGET_S` seconds at the mean measured row time, at most
+    :attr:`MAX_ROWS`, and never so many that fewer than two chunks per worker
+    slot remain (a study with few, long rows still uses every worker). Rows of
+    one group (:func:`groups_of`) are chunked together and in plan order, so a
+    group's per-process cache (e.g. a precomputed Markov chain) is built once
+    per worker it lands on. Chunking changes where rows run, never their
+    seeds, so tables are identical for any chunk size.
+    """
+
+    TARGET_S = 2.0
+    MAX_ROWS = 64
+
+    def __init__(self, todo: list, slots: int, groups: list):
+        self.slots = slots
+        order: dict = {}
+        for task, group in zip(todo, groups):
+            order.setdefault(group, []).append(task)
+        self.queues = list(order.items())  # [(group, [tasks...])], groups in first-appearance order
+        self.left = len(todo)
+        self.rows_timed, self.seconds = 0, 0.0
+        self.turn = 0
+
+    def observe(self, records: list) -> None:
+        for record in records:
+            if record.get("elapsed_s") is not None:
+                self.rows_timed += 1
+                self.seconds += float(record["elapsed_s"])
+
+    def size(self) -> int:
+        if self.rows_timed == 0:
+            return 1
+        mean = self.seconds / self.rows_timed
+        wanted = int(self.TARGET_S / mean) if mean > 0 else self.MAX_ROWS
+        fair = max(1, self.left // (2 * self.slots))
+        return max(1, min(wanted, self.MAX_ROWS, fair))
+
+    def next(self):
+        """``(group, tasks)`` of the next chunk, or None when every row is out; groups take turns."""
+        self.queues = [(g, q) for g, q in self.queues if q]
+        if not self.queues:
+            return None
+        group, queue = self.queues[self.turn % len(self.queues)]
+        self.turn += 1
+        n = self.size()
+        tasks, queue[:] = queue[:n], queue[n:]
+        self.left -= len(tasks)
+        return group, tasks

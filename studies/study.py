@@ -76,6 +76,11 @@ class Study:
         Axes left out of the seed derivation: points that differ only in these
         axes get the same seeds (common random numbers, for paired comparisons
         such as method A vs method B on the same random scenarios).
+    shared_by : sequence of str
+        Axes whose rows share an expensive per-process cached computation
+        (e.g. one Markov-chain estimate per scene): on Dask the engine keeps
+        each group of rows on one worker where it can, so the computation is
+        not repeated on every worker. Never changes results.
     """
 
     name: str
@@ -90,3 +95,4 @@ class Study:
     version: str = "1"
     seed: int = 0
     seed_ignores: Sequence[str] = ()
+    shared_by: Sequence[str] = ()

@@ -235,4 +235,5 @@ STUDY = Study(
             Claim("escape iterations below the 1/(1-gamma) bound", "(4.41)", _bound),
             Claim("escape iterations equal c_i of the estimated chain", "(4.40)-(4.41)", _markov)),
     plots=(plot_roadmap, plot_bound),
+    shared_by=("scene", "chain_samples"),  # one chain estimate (4.40) per scene and process
 )
