@@ -138,6 +138,7 @@ def report_study(args) -> dict:
 
 def reproduce_all(args) -> dict:
     from sensorplan.studies import engine, report
+    from sensorplan.studies.progress import Reproduction
 
     start = time.perf_counter()
     out = Path(args.out)
@@ -162,11 +163,12 @@ def reproduce_all(args) -> dict:
     executor = ("serial" if client is None else
                 f"Dask LocalCluster, {args.workers} workers" if args.workers else f"Dask scheduler {args.scheduler}")
     summaries = []
+    overall = Reproduction({name: len(plan.tasks) for name, plan in plans.items()})
     try:
         _mkdir(out)
         for name, plan in plans.items():
             try:
-                outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet)
+                outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet, overall=overall)
                 summary = report.summarize(plan.study, plan.describe(), outcome.frame, outcome.wall_time_s,
                                            outcome.out)
                 report.study_report(outcome.out, summary)

@@ -342,7 +342,7 @@ def prepare_out(out, study_name: str) -> Path:
 
 
 def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bool = False,
-             quiet: bool = False) -> Outcome:
+             quiet: bool = False, overall=None) -> Outcome:
     """Run the plan's pending rows into ``out/results.sqlite`` and export the tables.
 
     Parameters
@@ -358,6 +358,8 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
         Recompute the rows stored as failed.
     quiet : bool
         No progress output.
+    overall : progress.Reproduction, optional
+        The reproduction this sweep is part of (its progress lines count all studies).
     """
     start = time.perf_counter()
     folder = prepare_out(out, plan.study.name)
@@ -366,7 +368,8 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
             store.clear(plan.study.name)
         run_id = store.start_run(plan.study.name, plan.describe())
         todo = pending_tasks(plan, store.statuses(plan.study.name), resume, retry_failed)
-        progress = Progress(plan.study.name, len(todo), skipped=len(plan.tasks) - len(todo), quiet=quiet)
+        progress = Progress(plan.study.name, len(todo), skipped=len(plan.tasks) - len(todo), quiet=quiet,
+                            overall=overall)
         try:
             for task, record in _results(plan.study, todo, client):
                 store.put(task, record)

@@ -1,5 +1,6 @@
 """A real cluster: a `dask scheduler` and two `dask worker` processes on 127.0.0.1, a study run
 through `sensorplan study run --scheduler`, one worker killed mid-run: the serial table."""
+import contextlib
 import json
 import os
 import signal
@@ -25,12 +26,11 @@ def _stop(process):
     process.wait(timeout=30)
 
 
-@pytest.fixture
-def cluster(tmp_path):
-    if not DASK.exists():
-        pytest.skip("the dask command line is not installed")
-    info = tmp_path / "scheduler.json"
-    log = open(tmp_path / "cluster.log", "w")
+@contextlib.contextmanager
+def dask_cluster(folder):
+    """``(address, [worker processes])`` of a `dask scheduler` and two `dask worker` processes on 127.0.0.1."""
+    info = Path(folder) / "scheduler.json"
+    log = open(Path(folder) / "cluster.log", "w")
     scheduler = _start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                         "--scheduler-file", str(info)], log)
     workers = []
@@ -50,6 +50,14 @@ def cluster(tmp_path):
         for process in [*workers, scheduler]:
             _stop(process)
         log.close()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    if not DASK.exists():
+        pytest.skip("the dask command line is not installed")
+    with dask_cluster(tmp_path) as running:
+        yield running
 
 
 def test_scheduler_and_two_workers_one_killed_give_the_serial_table(cluster, cli_exe, toy, toy_path, tmp_path,
@@ -73,3 +81,35 @@ def test_scheduler_and_two_workers_one_killed_give_the_serial_table(cluster, cli
     assert clustered.computed == 0 and clustered.failed == 0
     serial = engine.run_plan(plan, tmp_path / "serial", quiet=True)
     assert same_table(serial.frame, clustered.frame)
+
+
+@pytest.fixture(scope="module")
+def shared_cluster(tmp_path_factory):
+    if not DASK.exists():
+        pytest.skip("the dask command line is not installed")
+    with dask_cluster(tmp_path_factory.mktemp("cluster")) as running:
+        yield running[0]
+
+
+@pytest.fixture(scope="module")
+def local_client():
+    client = engine.connect(workers=2)
+    client.wait_for_workers(2, timeout=120)
+    yield client
+    engine.close(client)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(engine.catalog()))
+def test_every_quick_study_gives_one_table_serial_local_and_cluster(name, shared_cluster, local_client, tmp_path,
+                                                                     same_table):
+    """Serial, `--workers 2` (LocalCluster) and `--scheduler` (scheduler + 2 workers): the same table."""
+    plan = engine.make_plan(engine.load_study(name), quick=True)
+    serial = engine.run_plan(plan, tmp_path / "serial", quiet=True)
+    local = engine.run_plan(plan, tmp_path / "local", client=local_client, quiet=True)
+    remote = engine.connect(scheduler=shared_cluster)
+    try:
+        clustered = engine.run_plan(plan, tmp_path / "cluster", client=remote, quiet=True)
+    finally:
+        engine.close(remote)
+    assert same_table(serial.frame, local.frame) and same_table(serial.frame, clustered.frame)

@@ -32,3 +32,19 @@ def test_pipes_get_plain_lines():
 
 def test_quiet_prints_nothing():
     assert _drive(Terminal(), quiet=True) == "" and _drive(io.StringIO(), quiet=True) == ""
+
+
+def test_a_reproduction_names_the_study_and_counts_all_rows():
+    from sensorplan.studies.progress import Reproduction
+
+    overall = Reproduction({"first": 2, "second": 3})
+    stream = io.StringIO()
+    for name, rows in overall.rows.items():
+        progress = Progress(name, rows, stream=stream, overall=overall)
+        for _ in range(rows):
+            progress.update(True)
+        progress.close()
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("[1/2 first]") and any(line.startswith("[2/2 second]") for line in lines)
+    assert "all studies 5/5 rows" in lines[-1] and "eta 0 s at the mean row time so far" in lines[-1]
+    assert "all studies 1/5 rows" in stream.getvalue()
