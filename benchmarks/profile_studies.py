@@ -22,6 +22,13 @@ from sensorplan.studies import engine
 from sensorplan.studies.blas import single_threaded_blas
 
 
+def time_task(study, task) -> dict:
+    start = time.perf_counter()
+    record = engine.execute(study.name, study.run, task.point, task.seed)
+    return {"status": record["status"], "error": record.get("error"), "wall_s": time.perf_counter() - start,
+            "own": [], "cumulative": []}
+
+
 def profile_task(study, task, top: int) -> dict:
     profiler = cProfile.Profile()
     start = time.perf_counter()
@@ -46,6 +53,9 @@ def main(argv=None) -> None:
     parser.add_argument("--top", type=int, default=12)
     parser.add_argument("--pick", nargs="*", default=[], help="NAME=INDEX of the task to profile")
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--no-profile", action="store_true", help="wall time only (cProfile inflates Python-heavy code)")
+    parser.add_argument("--rows", type=int, default=1, help="consecutive tasks from the picked one (rows 2.. show "
+                        "the cost once per-process caches are warm)")
     args = parser.parse_args(argv)
     single_threaded_blas()
     picks = dict(item.split("=") for item in args.pick)
@@ -55,17 +65,21 @@ def main(argv=None) -> None:
             continue
         plan = engine.make_plan(study)
         index = int(picks.get(name, len(plan.tasks) // 2))
-        task = plan.tasks[index]
-        result = profile_task(study, task, args.top)
-        result.update(rows=len(plan.tasks), point=task.point, estimate_serial_s=result["wall_s"] * len(plan.tasks))
-        results[name] = result
-        print(f"\n### {name}: task {index} {task.point} -> {result['status']} {result['error'] or ''}")
-        print(f"one row {result['wall_s']:.2f} s; {len(plan.tasks)} rows -> estimated serial "
-              f"{result['estimate_serial_s']:.0f} s, 2 workers ~{result['estimate_serial_s'] / 2:.0f} s")
-        for title, key in (("own time", "own"), ("cumulative", "cumulative")):
-            print(f"  top by {title}:")
-            for func, seconds, share in result[key]:
-                print(f"    {share:6.1%} {seconds:8.3f} s  {func}")
+        for offset in range(args.rows):
+            task = plan.tasks[index + offset]
+            result = time_task(study, task) if args.no_profile else profile_task(study, task, args.top)
+            result.update(rows=len(plan.tasks), point=task.point,
+                          estimate_serial_s=result["wall_s"] * len(plan.tasks))
+            results[f"{name}#{index + offset}"] = result
+            print(f"\n### {name}: task {index + offset} {task.point} -> {result['status']} {result['error'] or ''}")
+            print(f"one row {result['wall_s']:.2f} s; {len(plan.tasks)} rows -> estimated serial "
+                  f"{result['estimate_serial_s']:.0f} s, 2 workers ~{result['estimate_serial_s'] / 2:.0f} s",
+                  flush=True)
+            for title, key in (("own time", "own"), ("cumulative", "cumulative")):
+                if result[key]:
+                    print(f"  top by {title}:")
+                for func, seconds, share in result[key]:
+                    print(f"    {share:6.1%} {seconds:8.3f} s  {func}")
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(results, handle, indent=1, default=str)

@@ -13,7 +13,9 @@ never load a half-written file. The flags leave out ``-ffast-math`` and FMA
 contraction, so the compiled function performs the same IEEE operations in
 the same order as the virtual machine (the tests compare them bit for bit).
 Without a C compiler, or with ``SENSORPLAN_COMPILE=0``, the function is
-returned unchanged.
+returned unchanged; so is a function of more than ``max_instructions``
+instructions, whose compilation (~1 min for 50 000 instructions on a busy
+2-core machine) would cost more than a study spends evaluating it.
 """
 from __future__ import annotations
 
@@ -42,10 +44,12 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
 
 
-def compiled(function: ca.Function) -> ca.Function:
+def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Function:
     """``function`` as a compiled external of the same signature (or ``function`` itself, see above)."""
     compiler = _compiler()
     if compiler is None or not function.is_a("SXFunction"):  # e.g. already compiled
+        return function
+    if function.n_instructions() > max_instructions:
         return function
     name = function.name()
     with tempfile.TemporaryDirectory() as scratch:

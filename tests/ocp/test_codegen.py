@@ -37,3 +37,9 @@ def test_no_compiler_returns_the_function(monkeypatch):
     ws, _ = concave_obstacle()
     machine = controller.team_step(controller.closed_loop_for(ws).step, 1)
     assert codegen.compiled(machine) is machine
+
+
+def test_large_functions_stay_on_the_virtual_machine(compiling):
+    ws, _ = concave_obstacle()
+    machine = controller.team_step(controller.closed_loop_for(ws).step, 1)
+    assert codegen.compiled(machine, max_instructions=100) is machine
