@@ -112,4 +112,8 @@ def test_every_quick_study_gives_one_table_serial_local_and_cluster(name, shared
         clustered = engine.run_plan(plan, tmp_path / "cluster", client=remote, quiet=True)
     finally:
         engine.close(remote)
-    assert same_table(serial.frame, local.frame) and same_table(serial.frame, clustered.frame)
+    def computed(frame):  # measured solver wall times (switched-lq's *_time_s) differ between any two runs
+        return frame.drop(columns=[c for c in frame.columns if c.endswith("_time_s")])
+
+    assert same_table(computed(serial.frame), computed(local.frame))
+    assert same_table(computed(serial.frame), computed(clustered.frame))
