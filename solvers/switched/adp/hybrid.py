@@ -379,7 +379,8 @@ class HybridADP:
     def fit_mode_actor(self, w: Weights, X, XI, labels) -> float:
         """Supervised learning of ``NN_a`` on the Hamiltonian minimisers; returns the training accuracy."""
         K = self.k
-        w.mode = _adam(self.classifier, w.mode, (X, XI, K, labels), self.options.classifier_iterations)
+        w.mode = _adam(lambda wa: self.classifier(wa, X, XI, K, labels), w.mode,
+                       self.options.classifier_iterations)
         predicted = np.array([np.argmax(np.asarray(self.nets.mode(X[:, k], XI[:, k], k, w.mode)).ravel())
                               for k in range(self.problem.N)])
         return float(np.mean(predicted == np.argmax(labels, axis=0)))
@@ -425,40 +426,17 @@ def make_optimiser(name: str, rate: float):
     return GradientDescent(rate) if name == "gd" else Adam(rate)
 
 
-def _adam(loss_and_grad, w0: np.ndarray, data: tuple, iterations: int, rate: float = 1e-2) -> np.ndarray:
-    """Minimise ``w -> loss_and_grad(w, *data)`` (a CasADi ``(loss, grad)``) by Adam (Kingma and Ba 2015).
+def _adam(loss_and_grad, w0: np.ndarray, iterations: int, rate: float = 1e-2) -> np.ndarray:
+    """Minimise a CasADi ``w -> (loss, grad)`` by Adam (Kingma and Ba 2015), deterministic.
 
     Used only for the supervised fits (initial networks, ``NN_a``). Written by hand
     (see :class:`Adam`) because scipy's L-BFGS calls threaded BLAS on vectors of
     ~1000 weights, which was 30x slower than the fit itself on a shared machine.
-    The function is evaluated through CasADi's buffer interface: ``data`` is
-    written once and each iteration rewrites only ``w`` in place, without the
-    numpy-to-``DM`` conversion of the whole data set per call.
     """
     w, optimiser = np.array(w0, dtype=float), Adam(rate)
-    evaluate, weights, (_, grad) = buffered(loss_and_grad, data)
     for _ in range(iterations):
-        weights[:] = w
-        evaluate()
-        w = optimiser.step(w, grad.reshape(w.shape))
+        w = optimiser.step(w, np.asarray(loss_and_grad(w)[1]).reshape(w.shape))
     return w
-
-
-def buffered(function, data: tuple) -> tuple:
-    """``(evaluate, first_input, outputs)``: ``function``'s buffer-interface call with inputs 1.. set to
-    ``data`` (column-major copies kept alive by the buffer) and the first input and every output as
-    flat numpy arrays read and written in place."""
-    buffer, evaluate = function.buffer()
-    inputs = [np.zeros(function.nnz_in(0))] + [np.asarray(d, dtype=float).ravel(order="F").copy() for d in data]
-    for i, array in enumerate(inputs):
-        if array.size != function.nnz_in(i):
-            raise ValueError(f"input {i} of {function.name()} has {array.size} values, expected {function.nnz_in(i)}")
-        buffer.set_arg(i, memoryview(array))
-    outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-    for i, array in enumerate(outputs):
-        buffer.set_res(i, memoryview(array))
-    evaluate.keep = (buffer, inputs, outputs)  # the memory CasADi reads and writes
-    return evaluate, inputs[0], outputs
 
 
 # -- initialisation ------------------------------------------------------------------------------
@@ -561,12 +539,12 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
                                       learner.scales.u_scale, S)
         for nu in range(E):
             target = -(gains[nu] @ XS)
-            w.actor[:, nu] = _adam(fit, w.actor[:, nu], (XS, KS, target), options.init_iterations)
+            w.actor[:, nu] = _adam(lambda wc: fit(wc, XS, KS, target), w.actor[:, nu], options.init_iterations)
     x = ca.SX.sym("x", n)
     phi_x = ca.Function("phi_x", [x], [ca.gradient(problem.terminal(x), x)]).map(S)
     lam_target = np.asarray(phi_x(XS))
     fit = regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
-    critic0 = _adam(fit, w.critic[:, 0], (XS, KS, lam_target), options.init_iterations)
+    critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
         w.actor[-problem.n_controls:, :] = bias[:, None]
