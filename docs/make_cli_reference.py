@@ -1,7 +1,7 @@
 """Write ``docs/cli.md``, the command-line reference, from ``sensorplan``'s own parser.
 
 Run ``python docs/make_cli_reference.py`` after changing any option;
-``tests/guide/test_docs.py`` fails while ``docs/cli.md`` is out of date.
+``tests/guide/test_guide.py`` fails while ``docs/cli.md`` is out of date.
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def render() -> str:
              "Generated from the parser by `python docs/make_cli_reference.py`; do not edit by hand.",
              "Exit codes: 0 success; 1 a check failed (or a claim, with `--strict`); 2 bad input or usage",
              "(one line on stderr naming the field); 3 a solver failed (its status in the message or JSON).", ""]
-    for parser in _subcommands(build_parser()):
+    for parser in _subcommands(build_parser(lazy=False)):
         parts += [f"## `{parser.prog}`", "", "```text", parser.format_help().rstrip(), "```", ""]
     return "\n".join(parts)
 

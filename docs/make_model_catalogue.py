@@ -5,7 +5,7 @@ Equations are found the way the team's standard asks them to be written: an
 equation number in parentheses, ``(4.16)``, anywhere in the module's, a
 class's or a function's docstring (a range ``(4.22)-(4.27)`` lists both ends).
 Sources are parsed with :mod:`ast`, nothing is imported. Run
-``python docs/make_model_catalogue.py``; ``tests/guide/test_docs.py`` fails while
+``python docs/make_model_catalogue.py``; ``tests/guide/test_guide.py`` fails while
 ``docs/models.md`` is out of date.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The ``sensorplan`` command line (see CONTRACT.md).
+"""The ``sensorplan`` command line (reference: docs/cli.md).
 
 Exit codes: 0 success; 1 a check failed; 2 bad input or usage (one line on
 stderr naming the bad field); 3 a solver failed (its status in the message or
@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
+import functools
 import json
 import os
-import pkgutil
 import sys
-from importlib import metadata
 
 from sensorplan.models.errors import CheckFailed, InputError, SolverError
+from sensorplan.studies import commands, registry
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,66 +25,94 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _version() -> str:
-    try:
-        return metadata.version("sensorplan")
-    except metadata.PackageNotFoundError:  # pragma: no cover - source tree without install
-        return "unknown"
+class _LazyCommands(argparse._SubParsersAction):
+    """Sub-commands whose arguments are added when one is chosen, so that a command's
+    module, and what it imports, loads only when that command runs (or shows its help)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._completions = {}
+
+    def add_lazy_parser(self, name: str, complete, **kwargs) -> argparse.ArgumentParser:
+        """A sub-parser whose arguments ``complete(parser)`` adds once ``name`` is chosen."""
+        parser = self.add_parser(name, **kwargs)
+        self._completions[name] = lambda: complete(parser)
+        return parser
+
+    def complete_all(self) -> None:
+        for name in list(self._completions):
+            self._completions.pop(name)()
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if values and values[0] in self._completions:
+            self._completions.pop(values[0])()
+        super().__call__(parser, namespace, values, option_string)
 
 
-def solve_targets() -> dict:
-    """The modules of :mod:`sensorplan.studies.solve`, keyed by their ``NAME``."""
-    from sensorplan.studies import solve
+SOLVE_TARGETS = "sensorplan.studies.solve"
 
-    targets = {}
-    for info in pkgutil.iter_modules(solve.__path__):
-        module = importlib.import_module(f"{solve.__name__}.{info.name}")
-        if hasattr(module, "NAME"):
-            targets[module.NAME] = module
-    return targets
+
+def _add_solve_target(parser, entry) -> None:
+    module = entry.load()
+    module.add_arguments(parser)
+    _add_json(parser)
+    parser.set_defaults(handler=module.run)
 
 
 def _add_json(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(lazy: bool = True) -> argparse.ArgumentParser:
+    """The ``sensorplan`` parser; with ``lazy``, a solve target's module is imported only when it is chosen."""
     parser = _Parser(prog="sensorplan", description="Information-driven sensor path planning and control: "
                      "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).")
-    parser.add_argument("--version", action="version", version=f"sensorplan {_version()}")
-    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
+    subcommands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    solve = commands.add_parser("solve", help="solve a reference problem")
-    targets = solve.add_subparsers(dest="target", metavar="PROBLEM", required=True)
-    for name, module in sorted(solve_targets().items()):
-        target = targets.add_parser(name, help=module.HELP, description=module.HELP)
-        module.add_arguments(target)
-        _add_json(target)
-        target.set_defaults(handler=module.run)
+    solve = subcommands.add_parser("solve", help="solve a reference problem")
+    targets = solve.add_subparsers(dest="target", metavar="PROBLEM", required=True, action=_LazyCommands)
+    for name, entry in registry.entries(SOLVE_TARGETS).items():
+        targets.add_lazy_parser(name, functools.partial(_add_solve_target, entry=entry),
+                                help=entry.summary, description=entry.summary)
+    if not lazy:
+        targets.complete_all()
 
-    verify = commands.add_parser("verify", help="check closed forms against CasADi AD and finite differences")
+    verify = subcommands.add_parser("verify", help="check closed forms against CasADi AD and finite differences")
     verify.add_argument("names", nargs="*", metavar="NAME", help="checks to run (default: all)")
     verify.add_argument("--list", action="store_true", help="list the registered checks")
     verify.add_argument("--seed", type=int, default=0, help="seed of the random test points")
     verify.add_argument("--plugin", action="append", default=[], metavar="FILE",
-                        help="Python file that registers your own checks with register_check (repeatable); "
-                             "with no NAME, only the plugins' checks run")
+                        help="Python file of your own checks, functions decorated with @register_check "
+                             "(repeatable); with no NAME, only the plugins' checks run")
     _add_json(verify)
     verify.set_defaults(handler=_run_verify)
 
-    from sensorplan.studies import commands as study_commands
-
-    study_commands.add_parsers(commands, _add_json)
+    commands.add_parsers(subcommands, _add_json)
     return parser
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed version, looked up only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib import metadata
+
+        try:
+            version = metadata.version("sensorplan")
+        except metadata.PackageNotFoundError:  # pragma: no cover - source tree without install
+            version = "unknown"
+        parser.exit(message=f"sensorplan {version}\n")
 
 
 def _run_verify(args) -> dict:
     from sensorplan.studies import verify
 
-    plugin_checks = [name for path in args.plugin for name in verify.load_plugin(path)]
+    checks = verify.builtin_checks()
+    from_plugins = verify.add_plugins(checks, args.plugin)
     if args.list:
-        return {"checks": verify.registered_checks()}
-    results = verify.run_checks(args.names or plugin_checks, seed=args.seed)
+        return {"checks": sorted(checks)}
+    results = verify.run_checks(args.names or from_plugins, seed=args.seed, checks=checks)
     report = {"checks": [r.to_dict() for r in results], "passed": all(r.passed for r in results)}
     if not report["passed"]:
         raise CheckFailed(report)

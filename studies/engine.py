@@ -14,12 +14,8 @@ serial run: every row's seed is a function of (study, point, replicate) only.
 """
 from __future__ import annotations
 
-import importlib
 import hashlib
-import importlib.util
 import os
-import pkgutil
-import sys
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -30,6 +26,7 @@ import numpy as np
 
 from sensorplan.models.errors import InputError
 from sensorplan.studies import grid as grids
+from sensorplan.studies import registry
 from sensorplan.studies import store as stores
 from sensorplan.studies.progress import Progress
 from sensorplan.studies.study import Study
@@ -38,24 +35,30 @@ from sensorplan.studies.study import Study
 # ------------------------------------------------------------ finding studies
 
 
+CATALOG = "sensorplan.studies.catalog"
+
+
 def discover() -> tuple[dict[str, Study], dict[str, str]]:
     """Every registered study (``STUDY`` of each module of :mod:`sensorplan.studies.catalog`), by name,
-    and the modules that fail to import (module name -> error), which never hide the others."""
-    from sensorplan.studies import catalog as package
-
+    and the modules that fail to load (module name -> error), which never hide the others."""
     studies, broken = {}, {}
-    for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda i: i.name):
-        if info.name.startswith("_"):
-            continue
+    for name, entry in registry.entries(CATALOG).items():
         try:
-            module = importlib.import_module(f"{package.__name__}.{info.name}")
+            studies[name] = _catalog_study(entry)
         except Exception as exc:  # noqa: BLE001 - one broken study module must not disable the CLI
-            broken[info.name] = f"fails to import: {describe_error(exc)}"
-            continue
-        study = getattr(module, "STUDY", None)
-        if isinstance(study, Study):
-            studies[study.name] = study
+            broken[entry.file_stem] = (str(exc) if isinstance(exc, InputError) and exc.field == "study"
+                                       else f"fails to import: {describe_error(exc)}")
     return studies, broken
+
+
+def _catalog_study(entry: registry.Entry) -> Study:
+    study = getattr(entry.load(), "STUDY", None)
+    if not isinstance(study, Study):
+        raise InputError("study", f"{entry.module} defines no STUDY = Study(...)")
+    if study.name != entry.name:
+        raise InputError("study", f"{entry.module} defines study {study.name!r}; its file must be named "
+                                  f"{study.name.replace('-', '_')}.py")
+    return study
 
 
 def catalog() -> dict[str, Study]:
@@ -69,21 +72,7 @@ def load_study_file(path) -> Study:
     The module is registered with cloudpickle to be pickled *by value*, so
     Dask workers (local or remote) run its code without importing the file.
     """
-    file = Path(path)
-    if not file.is_file():
-        raise InputError("study", f"no such study file: {path}")
-    digest = hashlib.sha256(str(file.resolve()).encode()).hexdigest()[:12]
-    name = f"sensorplan_user_study_{file.stem.replace('-', '_')}_{digest}"
-    spec = importlib.util.spec_from_file_location(name, file)
-    if spec is None or spec.loader is None:
-        raise InputError("study", f"{path} is not a Python file")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - a broken user file is bad input
-        del sys.modules[name]
-        raise InputError("study", f"{path} fails to import: {type(exc).__name__}: {exc}") from None
+    module = registry.load_file(path, "study", prefix="sensorplan_user_study")
     study = getattr(module, "STUDY", None)
     if not isinstance(study, Study):
         raise InputError("study", f"{path} defines no STUDY = Study(...)")
@@ -94,13 +83,13 @@ def load_study_file(path) -> Study:
 
 
 def load_study(name_or_path: str) -> Study:
-    """A catalog study by name, or a study file by path (anything ending in ``.py``)."""
+    """A catalog study by name (only its module is imported), or a study file by path (``.py``)."""
     if name_or_path.endswith(".py") or "/" in name_or_path:
         return load_study_file(name_or_path)
-    studies = catalog()
-    if name_or_path not in studies:
-        raise InputError("study", f"unknown study {name_or_path!r}; registered: {', '.join(studies) or 'none'}")
-    return studies[name_or_path]
+    known = registry.entries(CATALOG)
+    if name_or_path not in known:
+        raise InputError("study", f"unknown study {name_or_path!r}; registered: {', '.join(known) or 'none'}")
+    return _catalog_study(known[name_or_path])
 
 
 # ------------------------------------------------------------ planning

@@ -1,23 +1,24 @@
 """The registry behind ``sensorplan verify``.
 
 A *check* compares a closed form of the dissertation against CasADi AD and
-against central finite differences at many random points. Checks live in the
-modules of :mod:`sensorplan.studies.checks` (imported by
-:func:`load_builtin_checks`); users register their own with
-:func:`register_check`, in a file loaded by ``sensorplan verify --plugin FILE``
+against central finite differences at many random points. A check is a
+module-level function ``check(rng) -> CheckResult`` declared with
+:func:`register_check`; the built-in ones live in the modules of
+:mod:`sensorplan.studies.checks` (found by :mod:`sensorplan.studies.registry`),
+a user's own in a file loaded by ``sensorplan verify --plugin FILE``
 (:func:`load_plugin`).
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
 import zlib
+from pathlib import Path
 from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
 
 from sensorplan.models.errors import InputError
+from sensorplan.studies import registry
 
 
 @dataclass(frozen=True)
@@ -36,84 +37,74 @@ class CheckResult:
 
 
 CheckFunction = Callable[[np.random.Generator], CheckResult]
-_REGISTRY: dict[str, CheckFunction] = {}
+CHECKS = "sensorplan.studies.checks"
 
 
-def register_check(name: str, func: CheckFunction | None = None, *, replace: bool = False):
-    """Register ``func(rng) -> CheckResult`` under ``name`` (usable as a decorator)."""
+def register_check(name: str, func: CheckFunction | None = None):
+    """Declare ``func(rng) -> CheckResult`` as the check ``name`` of its module (usable as a decorator).
 
-    def decorate(f: CheckFunction) -> CheckFunction:
-        if name in _REGISTRY and not replace:
-            raise ValueError(f"check {name!r} is already registered")
-        _REGISTRY[name] = f
+    ``sensorplan verify`` runs the declared module-level functions of every
+    module of :mod:`sensorplan.studies.checks` and of each ``--plugin FILE``.
+    """
+
+    def declare(f: CheckFunction) -> CheckFunction:
+        f.check_name = name
         return f
 
-    return decorate(func) if func is not None else decorate
+    return declare(func) if func is not None else declare
 
 
-def unregister_check(name: str) -> None:
-    """Remove a check (used by tests that register deliberately wrong ones)."""
-    _REGISTRY.pop(name, None)
+def checks_of(module) -> dict[str, CheckFunction]:
+    """The checks a loaded module declares with :func:`register_check` (its own functions), by name."""
+    return {f.check_name: f for f in vars(module).values()
+            if callable(f) and getattr(f, "__module__", None) == module.__name__ and hasattr(f, "check_name")}
 
 
-def load_builtin_checks() -> None:
-    """Import every module of :mod:`sensorplan.studies.checks`."""
-    from sensorplan.studies import checks
+def builtin_checks() -> dict[str, CheckFunction]:
+    """The checks of every module of :mod:`sensorplan.studies.checks`, by name."""
+    found = {}
+    for entry in registry.entries(CHECKS).values():
+        declared = checks_of(entry.load())
+        twice = sorted(set(found) & set(declared))
+        if twice:
+            raise ValueError(f"check {twice[0]!r} of {entry.module} is already defined")
+        found.update(declared)
+    return found
 
-    for info in pkgutil.iter_modules(checks.__path__):
-        importlib.import_module(f"{checks.__name__}.{info.name}")
+
+def load_plugin(path) -> dict[str, CheckFunction]:
+    """The checks of a user's file, loaded by path (``sensorplan verify --plugin FILE``)."""
+    declared = checks_of(registry.load_file(path, "--plugin", prefix="sensorplan_user_checks"))
+    if not declared:
+        raise InputError("--plugin", f"{path} declares no check (decorate a function with @register_check)")
+    return declared
 
 
-def load_plugin(path) -> list[str]:
-    """Import a user's check file by path; return the names of the checks it registered.
-
-    The file calls :func:`register_check` at import, exactly like the modules of
-    :mod:`sensorplan.studies.checks`. Loading the same file twice is a no-op.
-    """
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    file = Path(path)
-    if not file.is_file():
-        raise InputError("--plugin", f"no such file: {path}")
-    if file.suffix != ".py":
-        raise InputError("--plugin", f"{path} is not a Python file (.py)")
-    module_name = f"sensorplan_user_checks_{zlib.crc32(str(file.resolve()).encode()):08x}"
-    if module_name in sys.modules:
-        return sys.modules[module_name].__sensorplan_checks__
-    load_builtin_checks()
-    before = set(_REGISTRY)
-    spec = importlib.util.spec_from_file_location(module_name, file)
-    module = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - a broken user file is bad input
-        for name in set(_REGISTRY) - before:
-            unregister_check(name)
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        raise InputError("--plugin", f"{path} fails to import: {type(exc).__name__}: {reason}") from None
-    added = sorted(set(_REGISTRY) - before)
-    if not added:
-        raise InputError("--plugin", f"{path} registers no check (call register_check at import)")
-    module.__sensorplan_checks__ = added
-    sys.modules[module_name] = module
+def add_plugins(checks: dict[str, CheckFunction], paths) -> list[str]:
+    """Add the checks of the ``paths`` files (each loaded once) to ``checks``; return their names."""
+    added, loaded = [], set()
+    for path in paths:
+        if Path(path).resolve() in loaded:
+            continue
+        loaded.add(Path(path).resolve())
+        declared = load_plugin(path)
+        twice = sorted(set(checks) & set(declared))
+        if twice:
+            raise InputError("--plugin", f"check {twice[0]!r} of {path} is already defined")
+        checks.update(declared)
+        added.extend(sorted(declared))
     return added
 
 
-def registered_checks() -> list[str]:
-    load_builtin_checks()
-    return sorted(_REGISTRY)
-
-
-def run_checks(names=None, seed: int = 0) -> list[CheckResult]:
-    """Run the named checks (all when ``names`` is empty), each with its own seeded RNG."""
-    available = registered_checks()
-    names = list(names) if names else available
+def run_checks(names=None, seed: int = 0, checks: dict[str, CheckFunction] | None = None) -> list[CheckResult]:
+    """Run the named ``checks`` (all when ``names`` is empty; default the built-in ones), each with its
+    own seeded RNG."""
+    checks = builtin_checks() if checks is None else checks
+    names = list(names) if names else sorted(checks)
     for name in names:
-        if name not in _REGISTRY:
-            raise InputError("NAME", f"unknown check {name!r}; available: {', '.join(available)}")
-    return [_REGISTRY[name](check_rng(name, seed)) for name in names]
+        if name not in checks:
+            raise InputError("NAME", f"unknown check {name!r}; available: {', '.join(sorted(checks))}")
+    return [checks[name](check_rng(name, seed)) for name in names]
 
 
 def check_rng(name: str, seed: int = 0) -> np.random.Generator:

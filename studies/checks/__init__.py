@@ -1,6 +1,6 @@
-"""Checks registered in ``sensorplan verify``.
+"""The checks of ``sensorplan verify``: one module per topic.
 
-Every module in this package is imported by
-:func:`sensorplan.studies.verify.load_builtin_checks`; each registers its checks
-with :func:`sensorplan.studies.verify.register_check` at import time.
+Each module declares its checks by decorating functions ``check(rng) ->
+CheckResult`` with :func:`sensorplan.studies.verify.register_check`; the modules
+are found by :mod:`sensorplan.studies.registry`.
 """

@@ -22,7 +22,6 @@ from sensorplan.models import validation
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, chapter6_example
 
-NAME = "switched-lq"
 HELP = "switched LQ problem of Section 6.3 (6.15)-(6.18): exact, SDRE, multiple shooting, MINLP, relaxation"
 
 

@@ -16,7 +16,6 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.validation import parse_vector, positive_int
 from sensorplan.ocp.unicycle import N_DEFAULT, exact_clearance, solve_min_time
 
-NAME = "unicycle"
 HELP = "minimum-time path of the second-order unicycle (2.4) from a start to a goal pose under the bounds of 5.1"
 
 DEFAULT_START = "0,0,0"

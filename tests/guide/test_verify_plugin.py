@@ -29,17 +29,12 @@ def check(rng):
 
 @pytest.fixture
 def plugin(tmp_path):
-    made = []
-
     def write(name: str, factor: float) -> Path:
         path = tmp_path / f"{name}.py"
         path.write_text(WRONG.format(name=name, factor=factor))
-        made.append(name)
         return path
 
-    yield write
-    for name in made:
-        verify.unregister_check(name)
+    return write
 
 
 def _run(argv, capfd):
@@ -75,10 +70,18 @@ def test_plugin_with_named_builtin_and_list(plugin, capfd):
                                                                             "unicycle.ode_jacobians"]
 
 
-def test_plugin_loaded_twice_is_not_a_duplicate(plugin):
+def test_plugin_loaded_twice_is_not_a_duplicate(plugin, capfd):
     path = plugin("user_sin_twice", 1.0)
-    assert verify.load_plugin(path) == ["user_sin_twice"]
-    assert verify.load_plugin(path) == ["user_sin_twice"]
+    assert list(verify.load_plugin(path)) == ["user_sin_twice"]
+    assert list(verify.load_plugin(path)) == ["user_sin_twice"]
+    code, out, _ = _run(["verify", "--plugin", str(path), "--plugin", str(path), "--json"], capfd)
+    assert code == 0 and [c["name"] for c in json.loads(out)["checks"]] == ["user_sin_twice"]
+
+
+def test_plugin_redefining_a_builtin_check_is_bad_input(plugin, capfd):
+    path = plugin("unicycle.ode_jacobians", 1.0)
+    code, out, err = _run(["verify", "--plugin", str(path)], capfd)
+    assert code == 2 and out == "" and "--plugin" in err and "already defined" in err
 
 
 def test_plugin_without_checks_is_bad_input(tmp_path, capfd):

@@ -313,4 +313,4 @@ def test_information_checks_pass_and_a_wrong_gradient_fails():
     wrong = checks._gradient_check("wrong", rng, lambda r: (checks._interior_pmf(r, 3), None),
                                    lambda p, _: info.casadi_entropy(p), lambda p, _: -np.log(p))
     assert not wrong.passed
-    assert "information.expected_cmi_gradient" in verify.registered_checks()
+    assert "information.expected_cmi_gradient" in verify.builtin_checks()
