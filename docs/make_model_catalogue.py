@@ -1,5 +1,5 @@
-"""Write ``docs/models.md``: each module of models/, ocp/ and solvers/ with the dissertation
-equations its docstrings cite.
+"""Write ``docs/models.md``: each module of models/, ocp/ and solvers/ (subpackages included)
+with the dissertation equations its docstrings cite.
 
 Equations are found the way the team's standard asks them to be written: an
 equation number in parentheses, ``(4.16)``, anywhere in the module's, a
@@ -33,6 +33,25 @@ def equations(texts) -> list[str]:
     return [f"({a}.{b})" for a, b in sorted(numbers)]
 
 
+def packages(folder: Path, package: str):
+    """``(folder, dotted name)`` of a layer's package and of each of its subpackages, sorted."""
+    found = [(folder, package)]
+    for init in sorted(folder.rglob("__init__.py")):
+        if init.parent != folder:
+            found.append((init.parent, ".".join([package, *init.parent.relative_to(folder).parts])))
+    return sorted(found, key=lambda item: item[1])
+
+
+def package_modules(directory: Path, name: str):
+    """``(path, dotted name)`` of the modules of one package (not ``__init__``)."""
+    return [(path, f"{name}.{path.stem}") for path in sorted(directory.glob("*.py")) if path.name != "__init__.py"]
+
+
+def modules(folder: Path, package: str):
+    """``(path, dotted name)`` of every module of a layer, subpackages included."""
+    return [found for directory, name in packages(folder, package) for found in package_modules(directory, name)]
+
+
 def render() -> str:
     lines = ["# Model catalogue", "",
              "Each module of the toolkit's model, OCP and solver layers, with the equations of W. Lu's",
@@ -40,16 +59,19 @@ def render() -> str:
              "`python docs/make_model_catalogue.py` (do not edit by hand); where the implementation",
              "departs from the print, see [deviations.md](deviations.md).", ""]
     for folder, package in FOLDERS.items():
-        lines += [f"## `{package}`", "", "| module | what it is | equations cited |", "|---|---|---|"]
-        for path in sorted((ROOT / folder).glob("*.py")):
-            if path.name == "__init__.py":
-                continue
-            module_doc, texts = docstrings(path.read_text(encoding="utf-8"))
-            summary = module_doc.strip().splitlines()[0] if module_doc.strip() else ""
-            summary = summary.replace("|", "\\|")
-            cited = ", ".join(equations(texts)) or "-"
-            lines.append(f"| `{package}.{path.stem}` | {summary} | {cited} |")
-        lines.append("")
+        for directory, name in packages(ROOT / folder, package):
+            intro = docstrings((directory / "__init__.py").read_text(encoding="utf-8"))[0].strip()
+            lines += [f"## `{name}`", ""]
+            if intro and directory != ROOT / folder:
+                lines += [" ".join(intro.split("\n\n")[0].split()), ""]
+            lines += ["| module | what it is | equations cited |", "|---|---|---|"]
+            for path, module in package_modules(directory, name):
+                module_doc, texts = docstrings(path.read_text(encoding="utf-8"))
+                summary = module_doc.strip().splitlines()[0] if module_doc.strip() else ""
+                summary = summary.replace("|", "\\|")
+                cited = ", ".join(equations(texts)) or "-"
+                lines.append(f"| `{module}` | {summary} | {cited} |")
+            lines.append("")
     return "\n".join(lines)
 
 

@@ -2,14 +2,14 @@
 
 A velocity field ``f_i : R^2 -> R^2`` is a GP with zero prior mean (the base
 measure ``GP_0 = GP(0, c)`` of (3.20)), a squared-exponential kernel with unit
-signal variance (Lemma 1 needs ``c(x, x) = I``, NOTES) and independent x and y
+signal variance (Lemma 1 needs ``c(x, x) = I``; see docs/deviations.md, GP kernel) and independent x and y
 outputs, so ``c(x, x') = k(x, x') I_2`` with
 
     k(x, x') = exp(-||x - x'||^2 / (2 ell^2)).
 
 Both outputs share the kernel and the noise, hence one Cholesky factor of
 ``K(P, P) + diag(sigma_v^2)`` serves both.  Measurement noise may differ per
-data point (measurements taken at different zoom levels, NOTES Sigma_v(l)).
+data point (measurements taken at different zoom levels, ``Sigma_v(l)``; see docs/deviations.md, (2.5)).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Discrete GPR sensor model of problem 1 (2.2)-(2.3), information value (4.8), metrics (5.1)-(5.3).
 
 The Bayesian-network GPR model of [32] is not given in the dissertation
-(NOTES), so the toolkit builds a documented discrete one of the same shape:
+(see docs/deviations.md, (2.2)), so the toolkit builds a documented discrete one of the same shape:
 
 * the target class ``theta`` has two values, ``("target", "clutter")``
   (``zeta_1, zeta_2`` of 5.1);

@@ -199,7 +199,7 @@ class SwitchedTrajectory:
     upper_bound: float | None = None
 
     def to_dict(self) -> dict:
-        """The CONTRACT's JSON fields (lists, 1-based modes)."""
+        """The fields of ``sensorplan solve switched-lq --json`` (lists, 1-based modes)."""
         out = {"method": self.method, "cost": float(self.cost),
                "modes": [int(v) for v in self.modes], "u": np.asarray(self.u).tolist(),
                "x": np.asarray(self.x).tolist(), "status": self.status,

@@ -1,6 +1,6 @@
 """Models of problem 3 (section 2.3, 4.6, 5.3): target, robot, odometry, range-bearing sensor.
 
-Joint state (4.95), 7-dimensional (robot 3 + target 4; NOTES on (4.107)):
+Joint state (4.95), 7-dimensional (robot 3 + target 4; see docs/deviations.md, (4.107)):
 
     q = [x_r, y_r, theta_r, x_t, y_t, xdot_t, ydot_t]   (m, m, rad, m, m, m/s, m/s)
 
@@ -9,7 +9,7 @@ Joint state (4.95), 7-dimensional (robot 3 + target 4; NOTES on (4.107)):
 - robot: the discrete unicycle (2.11)-(2.12) of :mod:`sensorplan.models.unicycle`
   (reused, not duplicated), control ``u_r = [v_r, w_r]`` (m/s, rad/s);
 - odometry (2.13): ``z_r = u_r + v_r``, ``v_r ~ N(0, Q_r)``; it is the EKF's
-  control input (NOTES on (4.101)), its noise enters as ``B_r Q_r B_r^T`` (4.106);
+  control input (see docs/deviations.md, (4.101)), its noise enters as ``B_r Q_r B_r^T`` (4.106);
 - range and bearing (2.14)-(2.15) of a point ``p`` (target or landmark):
   ``[||p - x_r||, atan2(p_y - y_r, p_x - x_r) - theta_r]`` plus ``N(0, R)``,
   available only when ``p`` lies in the sector FOV ``S(q_r)``.

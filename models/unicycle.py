@@ -1,5 +1,5 @@
 """Unicycle robots of Lu (Duke 2014): the second-order unicycle of problem 1
-(the missing (2.4), see NOTES.md) and the discrete kinematic unicycle
+(the missing (2.4), see docs/deviations.md, (2.4)) and the discrete kinematic unicycle
 (2.11)-(2.12) of the EKF planner.
 
 Second-order unicycle (2.4), continuous time, SI units:

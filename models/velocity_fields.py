@@ -1,7 +1,7 @@
 """The camera-intruder world of Sec. 5.2: four velocity fields, targets (2.6),
 measurements (2.5) inside the FOV, two zoom levels.
 
-The dissertation does not give the fields (NOTES); these are four smooth,
+The dissertation does not give the fields (see docs/deviations.md, Sec. 5.2); these are four smooth,
 distinct fields on the workspace ``W = [0, 20] x [0, 20]`` m, speeds ~1 m/s:
 
 ``f1`` eastward stream with a sinusoidal meander
@@ -18,7 +18,7 @@ Targets follow ``xdot = f_i(x)`` (2.6), Euler steps of ``dt``; a target leaves
 when it exits ``W`` or after ``max_steps``.  A measurement (2.5)
 ``(y, z) = (x + n_x, f_i(x) + n_v)`` exists only while ``x`` is in the FOV,
 with zoom-dependent ``Sigma_x(l) = sigma_x(l)^2 I``, ``Sigma_v(l) = sigma_v(l)^2 I``
-and ``Sigma(1) < Sigma(2)`` (NOTES: (2.5) prints zero covariances).
+and ``Sigma(1) < Sigma(2)`` ((2.5) prints zero covariances; see docs/deviations.md, (2.5)).
 """
 from __future__ import annotations
 

@@ -102,7 +102,8 @@ class _Version(argparse.Action):
             version = metadata.version("sensorplan")
         except metadata.PackageNotFoundError:  # pragma: no cover - source tree without install
             version = "unknown"
-        parser.exit(message=f"sensorplan {version}\n")
+        print(f"sensorplan {version}")
+        parser.exit()
 
 
 def _run_verify(args) -> dict:

@@ -20,7 +20,7 @@ RunFunction = Callable[[Mapping[str, object], int], Mapping[str, object]]
 
 @dataclass(frozen=True)
 class ClaimResult:
-    """One entry of ``summary.json`` (CONTRACT: claim, reproduced, statistic, value, ci95)."""
+    """One entry of ``summary.json`` (keys claim, reproduced, statistic, value, ci95; see docs/studies.md)."""
 
     claim: str
     reproduced: bool

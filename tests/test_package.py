@@ -1,7 +1,11 @@
-"""The package installs as four subpackages and the CLI answers."""
+"""The package installs as four layers of subpackages, declares what it imports, and the CLI answers."""
+import ast
 import json
+import re
 import subprocess
 import sys
+from importlib import metadata
+from pathlib import Path
 
 
 def _run(*args, cwd="/tmp"):
@@ -34,3 +38,66 @@ def test_verify_passes_every_registered_check_and_prints_one_json_object(tmp_pat
     failed = [c["name"] for c in report["checks"] if not c["passed"]]
     assert report["passed"] and not failed and result.returncode == 0, failed
     assert len(report["checks"]) >= 20
+
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = ("models", "ocp", "solvers", "studies")
+
+
+def _pyproject() -> dict:
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def _requirement_name(requirement: str) -> str:
+    return re.split(r"[\[<>=!~; ]", requirement, maxsplit=1)[0].lower().replace("_", "-")
+
+
+def _third_party_imports(folders) -> dict:
+    """Top-level names imported (anywhere in a file, also inside functions) -> first file importing it."""
+    found = {}
+    for folder in folders:
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Import):
+                    names = [alias.name for alias in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names = [node.module]
+                else:
+                    continue
+                for name in names:
+                    top = name.split(".")[0]
+                    if top not in sys.stdlib_module_names and top != "sensorplan":
+                        found.setdefault(top, str(path.relative_to(ROOT)))
+    return found
+
+
+def _declared(requirements) -> set:
+    return {_requirement_name(r) for r in requirements}
+
+
+def test_every_imported_package_is_declared():
+    project = _pyproject()["project"]
+    runtime = _declared(project["dependencies"])
+    test = runtime | _declared(project["optional-dependencies"]["test"])
+    distributions = metadata.packages_distributions()
+
+    def undeclared(imports, declared):
+        return {name: where for name, where in imports.items()
+                if not {d.lower().replace("_", "-") for d in distributions.get(name, [name])} & declared}
+
+    assert not undeclared(_third_party_imports(LAYERS), runtime)
+    assert not undeclared(_third_party_imports(("tests", "examples", "benchmarks", "docs")), test)
+
+
+def test_every_subpackage_is_installed_and_licensed():
+    config = _pyproject()
+    listed = set(config["tool"]["setuptools"]["packages"])
+    on_disk = {".".join(["sensorplan", *init.parent.relative_to(ROOT).parts])
+               for layer in LAYERS for init in (ROOT / layer).rglob("__init__.py")}
+    assert on_disk == listed
+    assert config["project"]["license"] == "MIT"
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")

@@ -4,7 +4,7 @@ Given weighted points ``x_jis(k+1^-)`` with weights ``omega_jis(k+1^-) h[x_jis]`
 (4.86), find the lower-left corner of a closed ``lx`` by ``ly`` rectangle (the
 camera FOV at one zoom level) that maximises the total weight of the points it
 covers, i.e. ``J`` of (4.85) summed over the particles *inside* the FOV (the
-print says "not in", NOTES erratum).
+print says "not in"; see docs/deviations.md, (4.85)).
 
 Algorithm (the five steps of Sec. 4.5.3, after [5]): sort the candidate left
 edges (the distinct x coordinates), sweep them, and keep, over the candidate

@@ -134,7 +134,7 @@ def update_not_seen(ps: ParticleSet, rect) -> ParticleSet:
 
 
 def update_seen(ps: ParticleSet, y, position_var: float, field_probabilities=None) -> ParticleSet:
-    """Measurement update (4.52) with the NOTES fix: the position ``y`` and ``Sigma_x``.
+    """Measurement update (4.52), corrected: the position ``y`` and ``Sigma_x`` (see docs/deviations.md, (4.52)).
 
     ``omega_jis ∝ omega_jis(k+1^-) N(y; chi_jis, sigma_x^2 I)`` within each
     field, scaled so field ``i`` sums to ``w_ji``: the given association

@@ -1,14 +1,14 @@
 """Switched information-potential controller (4.20)-(4.27) and its closed-loop simulation.
 
 The robot is the second-order unicycle of problem 1 (:mod:`sensorplan.models.unicycle`,
-NOTES: (2.4) is missing): state ``chi = [x, y, theta, v]``, control ``u = [a, w]``,
+(2.4) is missing, see docs/deviations.md, (2.4)): state ``chi = [x, y, theta, v]``, control ``u = [a, w]``,
 ``xdot = v cos theta, ydot = v sin theta, thetadot = w, vdot = a``.
 
 Far from every goal (``||xi_i - x|| > epsilon``) the controller is (4.22)
 
     a = -S(q)^T grad U - k1 v,     w = alphadot + k0 (alpha - theta),
 
-with ``alpha = atan2(-dU/dy, -dU/dx)`` (4.23 corrected, NOTES) and ``alphadot`` (4.24).
+with ``alpha = atan2(-dU/dy, -dU/dx)`` ((4.23) corrected, see docs/deviations.md, (4.23)) and ``alphadot`` (4.24).
 Inside the cylinder of the nearest goal it switches to (4.27)
 
     a = -kp S(q)^T grad U' - k1 v,  w = k0 (beta_i - theta),

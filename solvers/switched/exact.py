@@ -19,7 +19,7 @@ lower the minimum:
 * dominance: ``P`` is dropped when some other ``P' <= P`` (exact, any n);
 * 2-D: the exact arc-covering test (hand-written; no library does it):
   ``{x : x' P' x <= x' P x}`` is a double arc of directions for each ``P'``, and
-  ``P`` is redundant iff those arcs cover the circle (NOTES.md);
+  ``P`` is redundant iff those arcs cover the circle (see docs/deviations.md, (6.19), pruning);
 * n >= 3: a certified relaxation. ``P`` is dropped when a convex combination of
   the kept matrices is ``<= (1 + eps_P) P`` (Loewner order), which implies
   ``min_{P'} x'P'x <= (1 + eps_P) x'Px`` in every direction. ``eps_P`` is the

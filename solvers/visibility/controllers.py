@@ -4,7 +4,7 @@ At step ``k`` every controller sees the EKF posterior and the *predicted*
 target position distribution ``N(mu_t(k+1), Sigma_t(k+1))`` (4.91), and picks
 ``u_r(k) = [v_r, w_r]`` in the admissible box ``U = {|v| <= v_max, |w| <= w_max}``
 so that the predicted FOV ``S(q_r(k+1))``, ``q_r(k+1) = q_r(k) + B_r u_r``
-((2.11); NOTES: (4.94)'s extra ``dt`` is dropped), detects the target.
+((2.11); (4.94)'s extra ``dt`` is dropped, see docs/deviations.md, (4.94)), detects the target.
 
 - :func:`algorithm_a1`: the dissertation's gradient ascent (Appendix A.1),
   ``u' = u + eta dP_d/du`` with ``dP_d/du = dP_d/dq_r B_r`` (4.108), (4.116),

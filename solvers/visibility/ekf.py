@@ -2,7 +2,7 @@
 
 The state is the 7-dimensional joint state of :mod:`sensorplan.models.tracking`.
 Prediction (4.105)-(4.106) uses the odometry reading as the control input and
-``B_r Q_r B_r^T`` as robot process noise (NOTES on (4.101)); the update
+``B_r Q_r B_r^T`` as robot process noise (see docs/deviations.md, (4.101)); the update
 (4.100)-(4.104) stacks whichever range-bearing measurements are available this
 step (target and/or landmarks: the set changes with visibility), wraps the
 bearing innovations to [-pi, pi) and updates the covariance in Joseph form,

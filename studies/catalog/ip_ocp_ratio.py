@@ -66,6 +66,6 @@ STUDY = Study(
     run=run,
     replicates=10,
     quick_replicates=2,
-    claims=(Claim("IP-to-OCP time ratio", "ours (issue 6)", _ratio),),
+    claims=(Claim("IP-to-OCP time ratio", "ours", _ratio),),
     plots=(plot_ratio,),
 )

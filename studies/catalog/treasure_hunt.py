@@ -7,8 +7,8 @@ information values (4.8, nats) and the GPR level each target would return, all f
 start at random free poses (IP and PF move them as a team with repulsion (4.15)) and each
 method (IP, RRT, PF, IRD, CD = information cell decomposition; ``methods`` selects; IP, RRT and
 PF always run) drives them for ``horizon`` s on the same scenario (paired comparison). Measured per
-method: N_c (5.1), D (5.3) and eta (5.2). The horizon is a parameter (NOTES: Table 5.2's
-distances cannot be covered in 20 s).
+method: N_c (5.1), D (5.3) and eta (5.2). The horizon is a parameter (Table 5.2's
+distances cannot be covered in 20 s; see docs/deviations.md, Table 5.2).
 """
 from __future__ import annotations
 

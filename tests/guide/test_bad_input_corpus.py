@@ -1,4 +1,4 @@
-"""The bad-input corpus (issue 9): every malformed input is a typed, one-line error naming its field.
+"""The bad-input corpus: every malformed input is a typed, one-line error naming its field.
 
 CLI cases run ``sensorplan.studies.cli.main`` in-process (a few also through
 the installed ``sensorplan`` script) from an empty working folder, and assert:

@@ -1,4 +1,4 @@
-"""The user guide's code runs unchanged, in order, in an empty folder (issue 9), and the
+"""The user guide's code runs unchanged, in order, in an empty folder, and the
 generated references (docs/cli.md, docs/models.md) are up to date."""
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ def test_model_catalogue_lists_every_module():
     assert "`sensorplan.models.detection`" in module.render() and "(4.90)" in module.render()
     listed = (DOCS / "models.md").read_text()
     root = DOCS.parent
-    missing = [f"{package}.{path.stem}" for folder, package in module.FOLDERS.items()
-               for path in sorted((root / folder).glob("*.py"))
-               if path.name != "__init__.py" and f"`{package}.{path.stem}`" not in listed]
+    every = [name for folder, package in module.FOLDERS.items() for _, name in module.modules(root / folder, package)]
+    assert "sensorplan.solvers.switched.adp.hybrid" in every and "sensorplan.solvers.camera.dpgp" in every
+    missing = [name for name in every if f"`{name}`" not in listed]
     assert not missing, f"run: python docs/make_model_catalogue.py (missing {missing})"

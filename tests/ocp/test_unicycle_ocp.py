@@ -95,7 +95,7 @@ def test_bad_inputs_are_named():
 
 
 def test_cli_goal_inside_an_obstacle_is_exit_2_naming_goal():
-    # bad input caught at the boundary (issue 9 corpus); it used to reach IPOPT and exit 3
+    # bad input caught at the boundary (bad-input corpus); it used to reach IPOPT and exit 3
     result = _cli("--goal", "5,0,0", "--obstacle", "4,-1;6,-1;6,1;4,1", "--json")
     assert result.returncode == 2 and "--goal" in result.stderr and result.stdout == ""
 
@@ -127,7 +127,7 @@ def test_random_start_goal_pairs_all_converge():
 
 
 def test_path_never_crosses_an_obstacle_between_nodes():
-    # found by the guide (issue 9 corpus): with the keep-out at the nodes only, the path hopped a 1 m wall
+    # found by the guide (bad-input corpus): with the keep-out at the nodes only, the path hopped a 1 m wall
     # between nodes and IPOPT reported success for a goal walled in on all sides
     sol = solve_min_time([0.0, 0.0, 0.0], [5.0, 0.0, 0.0],
                          obstacles=[np.asarray(p.exterior.coords)[:-1] for p in PEN], strict=False)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from sensorplan.models import sensors
+from sensorplan.models import sensors, unicycle
 from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot
 from sensorplan.solvers.potential.treasure_hunt import (
@@ -57,7 +57,8 @@ def test_study_quick_point_and_claims(tmp_path):
     row = study.run(point, 3)
     assert "IRD_D" not in row
     for method in ("IP", "RRT", "PF"):
-        assert row[f"{method}_D"] > 0 and row[f"{method}_measured"] >= 0
+        assert 0 < row[f"{method}_D"] <= N_ROBOTS * unicycle.V_MAX * point["horizon"]  # deviations.md, Table 5.2
+        assert row[f"{method}_measured"] >= 0
         assert row[f"{method}_eta"] == pytest.approx(100 * row[f"{method}_N_c"] / row[f"{method}_D"])
     import pandas as pd
     table = pd.DataFrame([{**point, "replicate": 0, **row}, {**point, "replicate": 1, **row}])

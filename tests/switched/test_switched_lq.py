@@ -33,7 +33,7 @@ def test_exact_chapter6_certified_and_sets_small():
     exact = solve_exact(chapter6_example(N=40))
     assert exact.lower_bound == exact.upper_bound
     assert abs(exact.cost - exact.upper_bound) <= 1e-9 * exact.cost
-    assert exact.max_set_size < 200  # dominance alone passes 8000 by k = 40 (NOTES)
+    assert exact.max_set_size < 200  # exact 2-D pruning (docs/deviations.md, (6.19), pruning)
 
 
 def test_pruning_2d_keeps_min_envelope():

@@ -157,7 +157,7 @@ def dhp_terms_function(problem: SwitchedProblem, nets: NetworkFunctions) -> ca.F
 def critic_target_function(problem: SwitchedProblem, nets: NetworkFunctions, N_samples: int) -> ca.Function:
     """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A) -> targets (n, S)``.
 
-    The dual-heuristic target of (6.7) (NOTES: the printed (6.14) is garbled)
+    The dual-heuristic target of (6.7) (the printed (6.14) is garbled; see docs/deviations.md, (6.14))
     ``lambda_target(k) = b(k) + A(k)' lambda(k+1)`` with ``lambda(k+1)`` from the
     critic of the next mode ``xi(k+1) = nu(k)`` at ``x(k+1)``, or the boundary
     condition (6.8) ``dphi/dx(x(N))`` where ``last`` is 1.

@@ -12,7 +12,7 @@ One cycle ``l`` (Fig. 6.1):
    between ``lambda^xi(x(k), k)`` and the dual-heuristic target of (6.7)
    ``L_x + c_x' L_u + (f_x + f_u c_x)' lambda(k+1)``, with ``lambda(k+1)`` from the
    critic of the next mode ``xi(k+1) = nu(k)`` and the boundary condition (6.8)
-   ``lambda(N) = dphi/dx`` (NOTES: the printed (6.14) is garbled); by default the
+   ``lambda(N) = dphi/dx`` (the printed (6.14) is garbled; see docs/deviations.md, (6.14)); by default the
    target is the exact solution of that recurrence along the trajectory (6.23) and
    the squared distance is relative (``critic_target``, ``critic_weighting``);
 3. actor adaptation (B.2): ``M`` iterations of (6.13) for every mode at every
@@ -610,7 +610,7 @@ def solve_switched_lq_adp(lq, options: ADPOptions = ADPOptions(), seed: int = 0)
 
 
 def solve_for_cli(lq, seed: int = 0, options: ADPOptions = ADPOptions()) -> dict:
-    """The ``sensorplan solve switched-lq --method adp --json`` result (CONTRACT).
+    """The ``sensorplan solve switched-lq --method adp --json`` result (docs/cli.md).
 
     Keys: ``method``, ``cost`` ((6.17) re-evaluated by :meth:`SwitchedLQ.cost` from the
     returned modes and controls), ``modes`` (1-based), ``u`` (N x m), ``x`` ((N+1) x n),
