@@ -42,6 +42,7 @@ def test_verify_passes_every_registered_check_and_prints_one_json_object(tmp_pat
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ("models", "ocp", "solvers", "studies")
+FAMILIES = ("switched", "potential", "camera", "visibility")
 
 
 def _pyproject() -> dict:
@@ -101,3 +102,29 @@ def test_every_subpackage_is_installed_and_licensed():
     assert on_disk == listed
     assert config["project"]["license"] == "MIT"
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+
+
+def _sensorplan_imports(path: Path) -> set:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names |= {node.module, *(f"{node.module}.{a.name}" for a in node.names)}
+        elif isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+    return {n for n in names if n.startswith("sensorplan.")}
+
+
+def test_imports_point_one_way_and_families_stay_apart():
+    wrong = []
+    for rank, layer in enumerate(LAYERS):
+        for path in sorted((ROOT / layer).rglob("*.py")):
+            parts = path.relative_to(ROOT).parts
+            family = parts[1] if layer == "solvers" and len(parts) > 2 else None
+            for name in _sensorplan_imports(path):
+                target = name.split(".")
+                if LAYERS.index(target[1]) > rank:
+                    wrong.append(f"{path.relative_to(ROOT)} imports {name}")
+                elif (family and target[1] == "solvers" and len(target) > 2
+                      and target[2] in FAMILIES and target[2] != family):
+                    wrong.append(f"{path.relative_to(ROOT)} imports {name}")
+    assert not wrong

@@ -66,3 +66,11 @@ def test_model_catalogue_lists_every_module():
     assert "sensorplan.solvers.switched.adp.hybrid" in every and "sensorplan.solvers.camera.dpgp" in every
     missing = [name for name in every if f"`{name}`" not in listed]
     assert not missing, f"run: python docs/make_model_catalogue.py (missing {missing})"
+
+
+def test_architecture_tree_is_up_to_date():
+    module = _generator("make_architecture_tree")
+    tree = module.render_tree()
+    assert "  switched/" in tree and "    adp/" in tree and "tests/" in tree
+    document = (DOCS / "architecture.md").read_text()
+    assert module.render(document) == document, "run: python docs/make_architecture_tree.py"
