@@ -31,13 +31,16 @@ def test_usage_error_is_one_line_exit_2(tmp_path):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
-def test_verify_passes_every_registered_check_and_prints_one_json_object(tmp_path):
-    result = _run("verify", "--json", cwd=tmp_path)
+def test_verify_prints_one_json_object(tmp_path):
+    # every built-in check is run (and must pass) by tests/studies/test_verify.py
+    names = ["information.entropy_gradient", "unicycle.ode_jacobians"]
+    result = _run("verify", *names, "--json", cwd=tmp_path)
     report = json.loads(result.stdout)
-    assert set(report) == {"checks", "passed"}
-    failed = [c["name"] for c in report["checks"] if not c["passed"]]
-    assert report["passed"] and not failed and result.returncode == 0, failed
-    assert len(report["checks"]) >= 20
+    assert set(report) == {"checks", "passed"} and result.returncode == 0 and report["passed"]
+    assert [c["name"] for c in report["checks"]] == names
+    assert set(report["checks"][0]) == {"name", "max_abs_err", "max_rel_err", "tolerance", "passed", "n_points"}
+    listing = json.loads(_run("verify", "--list", "--json", cwd=tmp_path).stdout)
+    assert len(listing["checks"]) >= 20 and set(names) <= set(listing["checks"])
 
 
 ROOT = Path(__file__).resolve().parents[1]

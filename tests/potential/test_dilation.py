@@ -12,7 +12,6 @@ from sensorplan.solvers.potential.controller import Bounds, Gains, closed_loop, 
 from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies.checks import dilation
 from sensorplan.studies.checks.potential import normwise
-from sensorplan.studies.verify import run_checks
 
 ROBOT = geo.Robot()
 
@@ -85,9 +84,7 @@ def test_symbolic_distance_equals_shapely_distance():
     assert float(f([4.0, 6.0], point)) == pytest.approx(5.0)
 
 
-def test_dilated_gradient_check_passes_and_catches_an_undilated_closed_form():
-    (result,) = run_checks(["potential-gradient-dilated"])
-    assert result.passed and result.n_points >= 1000
+def test_the_dilated_check_catches_an_undilated_closed_form():
     rng = np.random.default_rng(5)
     ws, robot, xi, V, active, others, i, packed, clearance = dilation.dilated_scene(rng)
     f = dilation.near_mode_potential(ws, robot, PotentialParameters(), xi, V, active, others, i, packed, clearance)

@@ -8,7 +8,6 @@ from sensorplan.models.potential import PotentialParameters
 from sensorplan.solvers.potential.controller import (
     Bounds, Gains, ObstacleSlots, closed_loop, closed_loop_for, goals_from, simulate, simulate_team)
 from sensorplan.solvers.potential.scenarios import narrow_passage, single_target, start_around
-from sensorplan.studies.verify import run_checks
 
 FREE = PotentialParameters(walls=False)  # assumption (ii): no obstacles within d0
 
@@ -54,11 +53,6 @@ def test_lyapunov_derivative_nonpositive_under_assumptions():
         np.testing.assert_allclose(tr.lyap_dot, -g.k1 * tr.chi[:, 3] ** 2 - g.k0 * e ** 2, atol=1e-9, rtol=1e-7)
         far = tr.mode == 0
         assert np.all(np.diff(tr.lyap[far]) <= 1e-6) or far.sum() < 2
-
-
-def test_alpha_dot_check_passes():
-    (result,) = run_checks(["alpha-dot"])
-    assert result.passed and result.n_points >= 1000
 
 
 def test_two_robots_pass_the_narrow_passage_without_collision():

@@ -7,12 +7,7 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.potential import (PotentialParameters, closed_form_gradient,
                                          information_potential)
 from sensorplan.studies.checks import potential as check
-from sensorplan.studies.verify import central_difference, run_checks
-
-
-def test_verify_check_passes_at_1000_points():
-    (result,) = run_checks(["potential-gradient"])
-    assert result.passed and result.n_points >= 1000 and result.max_rel_err <= 1e-7
+from sensorplan.studies.verify import central_difference
 
 
 def test_printed_obstacle_sign_is_caught():

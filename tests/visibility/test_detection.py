@@ -10,7 +10,6 @@ from sensorplan.models.detection import (
     detection_function, detection_probability, detection_probability_gradient,
     detection_probability_hessian, required_panels)
 from sensorplan.models.errors import InputError
-from sensorplan.studies.verify import run_checks
 
 
 def scipy_reference(pose, mean, cov, alpha, gamma):
@@ -125,9 +124,3 @@ def test_bad_input_names_the_field(field, kwargs):
     assert info.value.field == field
 
 
-def test_registered_gradient_checks_pass():
-    names = ["detection-gradient-boundary-vs-ad", "detection-gradient-boundary-vs-fd",
-             "detection-gradient-ad-vs-fd", "detection-gradient-boundary-symbolic-vs-ad"]
-    results = run_checks(names)
-    assert all(r.passed for r in results), [r.to_dict() for r in results]
-    assert all(r.n_points >= 50 for r in results)

@@ -10,7 +10,6 @@ from sensorplan.models.tracking import (
 from sensorplan.solvers.visibility.simulation import simulate
 from sensorplan.solvers.visibility.controllers import (
     OneStepNLP, Situation, algorithm_a1, optimized_visibility_controller, potential_controller)
-from sensorplan.studies.verify import run_checks
 
 WIDE = TrackingParameters(alpha=2 * math.pi, gamma=10.0)  # the target stays visible
 
@@ -62,12 +61,6 @@ def test_target_noise_matches_5_9():
     q = target_noise(0.2, 0.5)
     assert q[0, 0] == pytest.approx(0.2**3 * 0.25 / 3) and q[0, 2] == pytest.approx(0.2**2 * 0.25 / 2)
     assert np.all(np.linalg.eigvalsh(q) > 0)
-
-
-def test_registered_ekf_jacobian_checks_pass():
-    results = run_checks(["ekf-range-bearing-jacobian-vs-ad", "ekf-range-bearing-jacobian-vs-fd",
-                          "ekf-motion-jacobian-vs-ad-fd"])
-    assert all(r.passed for r in results), [r.to_dict() for r in results]
 
 
 def random_situation(rng):
