@@ -1,4 +1,4 @@
-"""The IP controller against the reference optimal control problem (issue: IP-to-OCP ratio).
+"""The IP controller against the reference optimal control problem (study ``ip-ocp-ratio``).
 
 For a start at rest and one target, the reference is the minimum-time multiple-shooting
 path of the second-order unicycle (:func:`sensorplan.ocp.unicycle.solve_min_time`, bounds

@@ -195,7 +195,7 @@ def claim_fig_6_3_as_printed(results: pd.DataFrame) -> ClaimResult | list:
 
 
 def claim_ten_cycles(results: pd.DataFrame) -> ClaimResult | list:
-    """Ours (issue): within 1% within 10 cycles for >= 8 of 10 seeds, switching instants within 2 steps."""
+    """Ours: within 1% within 10 cycles for >= 8 of 10 seeds, switching instants within 2 steps."""
     rows = _default_rows(results)
     if rows.empty:
         return []  # this run has no rows of the claim's problem or variant: nothing to report
@@ -222,7 +222,7 @@ def claim_divergence(results: pd.DataFrame) -> ClaimResult | list:
 
 
 def claim_nonlinear(results: pd.DataFrame) -> ClaimResult | list:
-    """Ours (issue): on the nonlinear switched sensor the ADP cost is within 2% of the best multiple shooting."""
+    """Ours: on the nonlinear switched sensor the ADP cost is within 2% of the best multiple shooting."""
     rows = results[(results["problem"] == "sensor") & ~results["skipped"].astype(bool)] if "problem" in results \
         else results.iloc[:0]
     if rows.empty:

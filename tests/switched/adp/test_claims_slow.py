@@ -1,4 +1,4 @@
-"""The issue's acceptance runs (slow; `pytest -m slow tests/adp`). Numbers in the lead's report."""
+"""Acceptance runs of hybrid ADP (slow; `pytest -m slow tests/switched/adp`); results in docs/deviations.md."""
 import numpy as np
 import pytest
 
@@ -15,7 +15,7 @@ def _instants(modes):
 
 
 def _ten_seed_table(options, exact):
-    """Per seed: gaps per cycle, first cycle within 1%, switching instants, and whether the issue's line holds."""
+    """Per seed: gaps per cycle, first cycle within 1%, switching instants, and whether the acceptance line holds."""
     rows = []
     for seed in range(10):
         result = solve_switched_lq_adp(chapter6_example(), options, seed)
@@ -32,7 +32,7 @@ def _ten_seed_table(options, exact):
 
 @pytest.mark.slow
 def test_default_adp_within_one_percent_in_ten_cycles_for_8_of_10_seeds():
-    """The issue's line with the defaults (settings of 6.3; docs/deviations.md). Measured 2026-12-12:
+    """The acceptance line with the defaults (settings of 6.3; docs/deviations.md). Measured 2026-12-12:
     10/10 seeds, within 1 % from cycle 3, gaps at cycle 10 <= 0.06 %, instants within 2 steps of (19, 34, 96)."""
     switched_lqr = pytest.importorskip("sensorplan.solvers.switched.exact")
     exact = switched_lqr.solve_exact(chapter6_example())
