@@ -145,14 +145,13 @@ def reproduce_all(args) -> dict:
         raise InputError("--seed", f"must be a non-negative integer, got {args.seed}")
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
-    studies, broken = engine.discover()
-    unknown = [n for n in args.only or () if n not in studies]
+    registered = engine.study_names()
+    unknown = [n for n in args.only or () if n not in registered]
     if unknown:
-        raise InputError("--only", f"unknown study {unknown[0]!r}; registered: {', '.join(studies)}")
+        raise InputError("--only", f"unknown study {unknown[0]!r}; registered: {', '.join(registered)}")
+    studies, broken = engine.discover(args.only)
     plans, errors = {}, {f"module {name}": error for name, error in broken.items()}
     for name, study in studies.items():
-        if args.only and name not in args.only:
-            continue
         try:
             plans[name] = engine.make_plan(study, quick=args.quick, seed=args.seed)
             engine.check_out(out / name, name)
@@ -176,9 +175,9 @@ def reproduce_all(args) -> dict:
     finally:
         engine.close(client)
     wall = time.perf_counter() - start
-    path = report.reproduce_report(out, summaries, errors, wall, args.quick, executor, list(studies))
+    path = report.reproduce_report(out, summaries, errors, wall, args.quick, executor, registered)
     claims = [c for s in summaries for c in s["claims"]]
-    missing = [k for k in report.DISSERTATION_STUDIES if k not in studies]
+    missing = [k for k in report.DISSERTATION_STUDIES if k not in registered]
     lines = [f"ran {len(summaries)} studies in {wall:.1f} s ({executor}); "
              f"{sum(c['reproduced'] for c in claims)}/{len(claims)} claims reproduced"]
     for s in summaries:

@@ -38,11 +38,21 @@ from sensorplan.studies.study import Study
 CATALOG = "sensorplan.studies.catalog"
 
 
-def discover() -> tuple[dict[str, Study], dict[str, str]]:
-    """Every registered study (``STUDY`` of each module of :mod:`sensorplan.studies.catalog`), by name,
-    and the modules that fail to load (module name -> error), which never hide the others."""
+def study_names() -> list[str]:
+    """The names of the registered studies, sorted (no study module is imported)."""
+    return list(registry.entries(CATALOG))
+
+
+def discover(names=None) -> tuple[dict[str, Study], dict[str, str]]:
+    """The registered studies (``STUDY`` of each module of :mod:`sensorplan.studies.catalog`), by name,
+    and the modules that fail to load (module name -> error), which never hide the others.
+
+    Only the modules of ``names`` are imported when it is given.
+    """
     studies, broken = {}, {}
     for name, entry in registry.entries(CATALOG).items():
+        if names is not None and name not in names:
+            continue
         try:
             studies[name] = _catalog_study(entry)
         except Exception as exc:  # noqa: BLE001 - one broken study module must not disable the CLI
