@@ -27,7 +27,11 @@ class _Parser(argparse.ArgumentParser):
 
 class _LazyCommands(argparse._SubParsersAction):
     """Sub-commands whose arguments are added when one is chosen, so that a command's
-    module, and what it imports, loads only when that command runs (or shows its help)."""
+    module, and what it imports, loads only when that command runs (or shows its help).
+
+    argparse has no public hook for this; the sub-parsers action is subclassed, as
+    ``docs/make_cli_reference.py`` already reads it.
+    """
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
