@@ -11,8 +11,8 @@ a user's own in a file loaded by ``sensorplan verify --plugin FILE``
 from __future__ import annotations
 
 import zlib
-from pathlib import Path
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -64,11 +64,7 @@ def builtin_checks() -> dict[str, CheckFunction]:
     """The checks of every module of :mod:`sensorplan.studies.checks`, by name."""
     found = {}
     for entry in registry.entries(CHECKS).values():
-        declared = checks_of(entry.load())
-        twice = sorted(set(found) & set(declared))
-        if twice:
-            raise ValueError(f"check {twice[0]!r} of {entry.module} is already defined")
-        found.update(declared)
+        _merge(found, checks_of(entry.load()), entry.module, "check")
     return found
 
 
@@ -88,12 +84,16 @@ def add_plugins(checks: dict[str, CheckFunction], paths) -> list[str]:
             continue
         loaded.add(Path(path).resolve())
         declared = load_plugin(path)
-        twice = sorted(set(checks) & set(declared))
-        if twice:
-            raise InputError("--plugin", f"check {twice[0]!r} of {path} is already defined")
-        checks.update(declared)
+        _merge(checks, declared, path, "--plugin")
         added.extend(sorted(declared))
     return added
+
+
+def _merge(checks: dict, declared: dict, where, field: str) -> None:
+    twice = sorted(set(checks) & set(declared))
+    if twice:
+        raise InputError(field, f"check {twice[0]!r} of {where} is already defined")
+    checks.update(declared)
 
 
 def run_checks(names=None, seed: int = 0, checks: dict[str, CheckFunction] | None = None) -> list[CheckResult]:
