@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUTPUT = Path(__file__).with_name("models.md")
 FOLDERS = {"models": "sensorplan.models", "ocp": "sensorplan.ocp", "solvers": "sensorplan.solvers"}
 EQUATION = re.compile(r"\((\d{1,2})\.(\d{1,3})\)")
+SPHINX_ROLE = re.compile(r":(?:mod|func|class|meth|data):`~?")
 
 
 def docstrings(source: str) -> tuple[str, list[str]]:
@@ -63,7 +64,7 @@ def render() -> str:
             intro = docstrings((directory / "__init__.py").read_text(encoding="utf-8"))[0].strip()
             lines += [f"## `{name}`", ""]
             if intro and directory != ROOT / folder:
-                lines += [" ".join(intro.split("\n\n")[0].split()), ""]
+                lines += [SPHINX_ROLE.sub("`", " ".join(intro.split("\n\n")[0].split())), ""]
             lines += ["| module | what it is | equations cited |", "|---|---|---|"]
             for path, module in package_modules(directory, name):
                 module_doc, texts = docstrings(path.read_text(encoding="utf-8"))

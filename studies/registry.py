@@ -107,5 +107,6 @@ def load_file(path, field: str, prefix: str) -> ModuleType:
     except Exception as exc:  # noqa: BLE001 - a broken user file is bad input
         del sys.modules[name]
         reason = " ".join(str(exc).split())
-        raise InputError(field, f"{path} fails to import: {type(exc).__name__}" + (f": {reason}" if reason else "")) from None
+        why = f"{type(exc).__name__}: {reason}" if reason else type(exc).__name__
+        raise InputError(field, f"{path} fails to import: {why}") from None
     return module
