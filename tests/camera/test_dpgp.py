@@ -32,6 +32,12 @@ def test_fields_are_distinct_and_smooth():
     np.testing.assert_allclose(velocity(2, [[10.0, 10.0]]), [[0.0, 0.0]])
 
 
+def test_zoom_noise_is_positive_and_grows_with_the_fov():
+    """(2.5) prints zero covariances: both noises are positive and smaller at the narrow zoom."""
+    narrow, wide = ZOOM_LEVELS
+    assert 0 < narrow.sigma_x < wide.sigma_x and 0 < narrow.sigma_v < wide.sigma_v and narrow.lx < wide.lx
+
+
 def test_gibbs_recovers_four_fields():
     rng = np.random.default_rng(5)
     truth = np.repeat(np.arange(N_FIELDS), 5)

@@ -129,3 +129,25 @@ def test_information_mpc_with_one_step_is_the_one_step_nlp():
         solution = mpc.plan(situation, np.zeros(2))
         _, p_nlp = nlp.solve(situation, u0=solution.u[0])
         assert -solution.cost == pytest.approx(p_nlp, abs=1e-6)
+
+
+def test_odometry_is_the_control_input_with_dt_once_and_its_noise_only_process_noise():
+    """(4.94) without its second ``dt``; (4.101)/(4.106): Q_r enters the prior, never the update."""
+    from dataclasses import replace
+
+    from sensorplan.solvers.visibility.ekf import Belief, predict, update
+
+    params = TrackingParameters()
+    q = np.array([1.0, -2.0, 0.7, 3.0, 1.0, 0.2, -0.1])
+    u = np.array([1.5, 0.3])
+    prior = predict(Belief(q, np.zeros((7, 7))), u, params)
+    b_r = params.dt * np.array([[math.cos(q[2]), 0.0], [math.sin(q[2]), 0.0], [0.0, 1.0]])  # (2.12)
+    np.testing.assert_allclose(prior.mean[:3], q[:3] + b_r @ u, atol=1e-12)
+    np.testing.assert_allclose(prior.cov[:3, :3], b_r @ params.Q_r @ b_r.T, atol=1e-15)
+
+    noisier = replace(params, odometry_speed_std=10 * params.odometry_speed_std)
+    landmarks = np.array([[2.0, -1.0]])
+    z = np.array([[1.2, 0.4]])
+    seen = [update(prior, None, z, landmarks, p) for p in (params, noisier)]
+    np.testing.assert_array_equal(seen[0].cov, seen[1].cov)
+    assert not np.allclose(predict(prior, u, noisier).cov, predict(prior, u, params).cov)
