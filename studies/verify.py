@@ -43,21 +43,22 @@ CHECKS = "sensorplan.studies.checks"
 def register_check(name: str, func: CheckFunction | None = None):
     """Declare ``func(rng) -> CheckResult`` as the check ``name`` of its module (usable as a decorator).
 
-    ``sensorplan verify`` runs the declared module-level functions of every
-    module of :mod:`sensorplan.studies.checks` and of each ``--plugin FILE``.
+    ``sensorplan verify`` runs the decorated functions found among the names of
+    every module of :mod:`sensorplan.studies.checks` and of each ``--plugin FILE``
+    (so the function must be bound to a module-level name, as a decorated ``def`` is).
     """
 
     def declare(f: CheckFunction) -> CheckFunction:
-        f.check_name = name
+        f.sensorplan_check_name = name
         return f
 
     return declare(func) if func is not None else declare
 
 
 def checks_of(module) -> dict[str, CheckFunction]:
-    """The checks a loaded module declares with :func:`register_check` (its own functions), by name."""
-    return {f.check_name: f for f in vars(module).values()
-            if callable(f) and getattr(f, "__module__", None) == module.__name__ and hasattr(f, "check_name")}
+    """The functions decorated with :func:`register_check` among a loaded module's names, by check name."""
+    return {f.sensorplan_check_name: f for f in vars(module).values()
+            if callable(f) and isinstance(getattr(f, "sensorplan_check_name", None), str)}
 
 
 def builtin_checks() -> dict[str, CheckFunction]:
@@ -90,7 +91,8 @@ def add_plugins(checks: dict[str, CheckFunction], paths) -> list[str]:
 
 
 def _merge(checks: dict, declared: dict, where, field: str) -> None:
-    twice = sorted(set(checks) & set(declared))
+    """Add ``declared`` to ``checks``; one name for two different functions is an error."""
+    twice = sorted(name for name in set(checks) & set(declared) if checks[name] is not declared[name])
     if twice:
         raise InputError(field, f"check {twice[0]!r} of {where} is already defined")
     checks.update(declared)

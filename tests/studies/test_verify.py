@@ -12,8 +12,8 @@ CHECKS = verify.builtin_checks()
 
 
 def test_every_check_module_declares_checks():
-    modules = {check.__module__ for check in CHECKS.values()}
-    assert modules == {entry.module for entry in registry.entries(verify.CHECKS).values()}
+    for entry in registry.entries(verify.CHECKS).values():
+        assert verify.checks_of(entry.load()), entry.module
     assert len(CHECKS) >= 20 and set(MIN_POINTS) <= set(CHECKS)
 
 
