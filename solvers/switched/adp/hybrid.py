@@ -35,13 +35,17 @@ problem, a Riccati solution or the optimum (the LQ-specific initialisations
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from sensorplan.models.errors import InputError, SolverError
+from sensorplan.models.errors import InputError
+from sensorplan.models.switched import SwitchedLQ, SwitchedProblem
 from sensorplan.solvers.switched.adp.functions import (
-    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function, dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function, regression_function, terminal_gradient)
-from sensorplan.solvers.switched.adp.problem import SwitchedProblem, from_switched_lq
+    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function,
+    dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
+    regression_function, terminal_gradient)
+from sensorplan.solvers.switched.adp.problem import ModeFunctions, mode_functions
 
 INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
 CRITIC_TARGETS = ("bootstrap", "backward")
@@ -229,7 +233,12 @@ class CycleRecord:
 
 @dataclass
 class ADPResult:
-    """Outcome of :func:`hybrid_adp`: the final policy's rollout and the per-cycle history."""
+    """Outcome of :func:`hybrid_adp`: the best policy's rollout and weights, and the per-cycle history.
+
+    ``rollout`` and ``weights`` are those of the cheapest policy (6.1) of all cycles (the
+    initial one included); ``history[-1]`` is the last cycle's policy, which is the best one
+    only if the cost never rose.
+    """
 
     rollout: Rollout
     history: list = field(default_factory=list)
@@ -245,17 +254,13 @@ class ADPResult:
 class HybridADP:
     """The learner: networks, their CasADi update functions and the cycle of Appendix B."""
 
-    def __init__(self, problem: SwitchedProblem, options: ADPOptions, scales: Scales, seed: int = 0):
+    def __init__(self, problem: ModeFunctions, options: ADPOptions, scales: Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
         self.anchored = options.anchor == "origin" or (options.anchor == "auto" and origin_is_equilibrium(problem))
         self.nets = network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
                                           options.mode_hidden, self.anchored)
         N, R = problem.N, options.n_rollouts
-        S = N * R
-        self.dhp_terms = dhp_terms_function(problem, self.nets).map(S, "serial")
-        self.critic_targets = critic_target_function(problem, self.nets, S)
-        self.critic_gradient = critic_gradient_function(problem, self.nets, scales, S, options.jit)
-        self.actor_gradient = actor_gradient_function(problem, self.nets, scales, S, options.jit)
+        self.n_samples = N * R
         self.terminal_gradient = terminal_gradient(problem)
         self.hamiltonian = hamiltonian_function(problem, self.nets)
         self.policy_step = policy_step_function(problem, self.nets)
@@ -264,6 +269,23 @@ class HybridADP:
         self.last = (np.arange(N) == N - 1).astype(float).reshape(1, N)
         self.k_all, self.last_all = np.tile(self.k, R), np.tile(self.last, R)
         self.rng = np.random.default_rng(seed)
+
+    # the functions of the Appendix-B cycle only, built on first use (the descent cycle needs none of them)
+    @cached_property
+    def dhp_terms(self):
+        return dhp_terms_function(self.problem, self.nets).map(self.n_samples, "serial")
+
+    @cached_property
+    def critic_targets(self):
+        return critic_target_function(self.problem, self.nets, self.n_samples)
+
+    @cached_property
+    def critic_gradient(self):
+        return critic_gradient_function(self.problem, self.nets, self.scales, self.n_samples, self.options.jit)
+
+    @cached_property
+    def actor_gradient(self):
+        return actor_gradient_function(self.problem, self.nets, self.scales, self.n_samples, self.options.jit)
 
     def training_rollouts(self, w: "Weights", roll: "Rollout") -> list:
         """The rollout from ``x0`` and ``n_rollouts - 1`` from ``x0 + delta``, ``delta ~ N(0, diag(sigma s)^2)``
@@ -461,7 +483,7 @@ def initial_policy(lq, init: str):
     return gains
 
 
-def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> Scales:
+def _scales(problem: ModeFunctions, samples: np.ndarray, gains) -> Scales:
     """Fixed scalings from the problem's functions at the initialisation samples (see Scales)."""
     import casadi as ca
 
@@ -491,7 +513,7 @@ def _scales(problem: SwitchedProblem, samples: np.ndarray, gains) -> Scales:
     return Scales(x_scale, lambda_scale, u_scale, curvature)
 
 
-def _output_bias(problem: SwitchedProblem, scales: Scales, control) -> np.ndarray:
+def _output_bias(problem: ModeFunctions, scales: Scales, control) -> np.ndarray:
     """The actors' output-layer bias (m,) that makes a zero-output-weight actor return ``control``."""
     u = np.asarray(control, dtype=float)
     if u.shape != (problem.n_controls,):
@@ -503,12 +525,15 @@ def _output_bias(problem: SwitchedProblem, scales: Scales, control) -> np.ndarra
     return np.arctanh(u / problem.u_max)
 
 
-def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None) -> tuple:
+def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tuple:
     """Learner and initial weights.
 
-    Actors: fitted (L-BFGS) to the linear policy of :func:`initial_policy`, or zero
-    output. Critics: fitted to the terminal condition (6.8) ``lambda = dphi/dx(x)``
-    at all times, as in Section 6.3. Discrete actor: fitted to the greedy
+    The LQ initialisations ``"6.21"`` and ``"lqr"`` need ``problem`` to be a
+    :class:`~sensorplan.models.switched.SwitchedLQ`.
+
+    Actors: fitted (Adam, ``init_iterations`` steps) to the linear policy of
+    :func:`initial_policy`, or zero output. Critics: fitted (Adam) to the terminal condition
+    (6.8) ``lambda = dphi/dx(x)`` at all times, as in Section 6.3. Discrete actor: fitted to the greedy
     Hamiltonian minimiser (6.11) of the initial critic and actors. Random states for
     the fits: uniform in the box ``|x_i| <= problem.state_box_i`` (default ``1.2 |x0_i|``,
     each at least a tenth of the largest) and uniform ``k``.
@@ -516,18 +541,19 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
     import casadi as ca
 
     rng = np.random.default_rng(seed)
-    gains = initial_policy(lq, options.init)
-    n, E, S = problem.n_states, problem.n_modes, options.n_init_samples
-    box = problem.state_box if problem.state_box is not None else 1.2 * np.abs(problem.x0)
+    gains = initial_policy(problem if isinstance(problem, SwitchedLQ) else None, options.init)
+    functions = mode_functions(problem)  # every function built once; the learner evaluates these
+    n, E, S = functions.n_states, functions.n_modes, options.n_init_samples
+    box = functions.state_box if functions.state_box is not None else 1.2 * np.abs(functions.x0)
     box = np.maximum(box, 0.1 * max(np.max(box), 1e-9))
     samples = rng.uniform(-box, box, size=(S, n))
-    times = rng.integers(0, problem.N, size=S).astype(float)
-    learner = HybridADP(problem, options, _scales(problem, samples, gains), seed)
+    times = rng.integers(0, functions.N, size=S).astype(float)
+    learner = HybridADP(functions, options, _scales(functions, samples, gains), seed)
     nets = learner.nets
     if options.init == "constant":
         if learner.anchored:
             raise InputError("init", "a constant initial control needs anchor='none' (anchored actors are 0 at x = 0)")
-        bias = _output_bias(problem, learner.scales, options.init_control)
+        bias = _output_bias(functions, learner.scales, options.init_control)
 
     w = Weights(np.column_stack([nets.critic_net.initial_weights(rng) for _ in range(E)]),
                 np.column_stack([nets.actor_net.initial_weights(rng, 0.0 if gains is None else 1.0)
@@ -535,47 +561,48 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int, lq=None
                 nets.mode_net.initial_weights(rng))
     XS, KS = samples.T, times.reshape(1, S)
     if gains is not None:
-        fit = regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], problem.n_controls,
+        fit = regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], functions.n_controls,
                                       learner.scales.u_scale, S)
         for nu in range(E):
             target = -(gains[nu] @ XS)
             w.actor[:, nu] = _adam(lambda wc: fit(wc, XS, KS, target), w.actor[:, nu], options.init_iterations)
     x = ca.SX.sym("x", n)
-    phi_x = ca.Function("phi_x", [x], [ca.gradient(problem.terminal(x), x)]).map(S)
+    phi_x = ca.Function("phi_x", [x], [ca.gradient(functions.terminal(x), x)]).map(S)
     lam_target = np.asarray(phi_x(XS))
     fit = regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
-        w.actor[-problem.n_controls:, :] = bias[:, None]
+        w.actor[-functions.n_controls:, :] = bias[:, None]
     learner.fit_mode_actor(w, *learner.greedy_labels(w))
     return learner, w
 
 
-def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), seed: int = 0, lq=None,
+def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), seed: int = 0,
                keep_trajectories: bool = False) -> ADPResult:
     """Run hybrid ADP cycles until the cost settles or ``options.max_cycles``.
 
     Parameters
     ----------
-    problem : SwitchedProblem
+    problem : sensorplan.models.switched.SwitchedProblem
+        A :class:`~sensorplan.models.switched.SwitchedLQ` for the LQ initialisations
+        ``"6.21"`` and ``"lqr"``.
     options : ADPOptions
     seed : int
         Seeds the initial weights and the initialisation samples; same seed, same result.
-    lq : SwitchedLQ, optional
-        Needed for the LQ initialisations ``"6.21"`` and ``"lqr"``.
     keep_trajectories : bool
         Keep the rollout of every cycle (for Fig. 6.4).
 
     Returns
     -------
     ADPResult
-        ``history[l]`` is cycle ``l`` (0 = the initial policy): cost (6.1) re-simulated
+        ``rollout`` and ``weights``: the best policy found (lowest cost (6.1) over the
+        cycles, never a diverged one). ``history[l]`` is cycle ``l`` (0 = the initial policy): cost (6.1) re-simulated
         from ``x0``, 1-based modes, critic residual (RMS of the scaled DHP residual at the
         end of the critic phase, weighted by :meth:`HybridADP.sample_weights`: relative with
         the defaults) and the discrete actor's training accuracy.
     """
-    learner, w = initialise(problem, options, seed, lq)
+    learner, w = initialise(problem, options, seed)
     roll = learner.simulate(w)
     history = [CycleRecord(0, roll.cost, roll.modes.tolist(), float("nan"), float("nan"))]
     trajectories = [roll] if keep_trajectories else []
@@ -601,39 +628,11 @@ def hybrid_adp(problem: SwitchedProblem, options: ADPOptions = ADPOptions(), see
                 and np.array_equal(roll.modes, previous.modes)):
             status = "converged"
             break
-    return ADPResult(roll, history, trajectories, status, w)
+    return ADPResult(best[0], history, trajectories, status, best[1])
 
 
-def solve_switched_lq_adp(lq, options: ADPOptions = ADPOptions(), seed: int = 0) -> ADPResult:
+def solve_switched_lq_adp(lq: SwitchedLQ, options: ADPOptions = ADPOptions(), seed: int = 0) -> ADPResult:
     """Hybrid ADP on a :class:`sensorplan.models.switched.SwitchedLQ` problem (6.15)-(6.17)."""
-    return hybrid_adp(from_switched_lq(lq), options, seed, lq=lq)
-
-
-def solve_for_cli(lq, seed: int = 0, options: ADPOptions = ADPOptions()) -> dict:
-    """The ``sensorplan solve switched-lq --method adp --json`` result (docs/cli.md).
-
-    Keys: ``method``, ``cost`` ((6.17) re-evaluated by :meth:`SwitchedLQ.cost` from the
-    returned modes and controls), ``modes`` (1-based), ``u`` (N x m), ``x`` ((N+1) x n),
-    ``status`` (``converged`` | ``max_cycles``), ``solve_time_s``, ``cycles`` and
-    ``history`` (per cycle: cost, modes, critic residual, discrete-actor fit accuracy).
-    Raises SolverError with status ``diverged`` if the learning diverges.
-    """
-    import time
-
-    start = time.perf_counter()
-    result = solve_switched_lq_adp(lq, options, seed)
-    elapsed = time.perf_counter() - start
-    if result.status == "diverged":
-        raise SolverError("hybrid-adp", "diverged", f"cost {result.rollout.cost:g} after {result.cycles} cycles")
-    roll = result.rollout
-    return {
-        "method": "adp",
-        "cost": float(lq.cost(roll.modes, roll.u)),
-        "modes": [int(m) for m in roll.modes],
-        "u": roll.u.tolist(),
-        "x": roll.x.tolist(),
-        "status": result.status,
-        "solve_time_s": elapsed,
-        "cycles": result.cycles,
-        "history": [h.as_dict() for h in result.history],
-    }
+    if not isinstance(lq, SwitchedLQ):
+        raise InputError("problem", f"expected a SwitchedLQ, got {type(lq).__name__}")
+    return hybrid_adp(lq, options, seed)
