@@ -1,10 +1,18 @@
-"""Suite-wide settings.
+"""Test-session defaults.
+
+CasADi functions are evaluated by the SX virtual machine in the tests (``SENSORPLAN_COMPILE=0``):
+compiling each closed loop the tests build once would cost more than the tests themselves.
+``tests/ocp/test_codegen.py`` checks the compiled path against the virtual machine bit for bit.
 
 ``pytest`` runs the suite on two pytest-xdist workers (the target machine has two cores);
 ``pytest -n N`` chooses another count, ``-n 0`` or ``-p no:xdist`` runs serially. Tests that
 must share one process are marked ``@pytest.mark.xdist_group("name")`` (``--dist loadgroup``).
 """
+import os
+
 import pytest
+
+os.environ.setdefault("SENSORPLAN_COMPILE", "0")
 
 WORKERS = 2
 
