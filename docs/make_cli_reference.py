@@ -1,7 +1,7 @@
 """Write ``docs/cli.md``, the command-line reference, from ``sensorplan``'s own parser.
 
 Run ``python docs/make_cli_reference.py`` after changing any option;
-``tests/guide/test_docs.py`` fails while ``docs/cli.md`` is out of date.
+``tests/guide/test_guide.py`` fails while ``docs/cli.md`` is out of date.
 """
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def render() -> str:
              "full disk; the stored rows are kept); 3 a solver failed or returned a non-finite cost (its status",
              "in the message or JSON); 130 interrupted (Ctrl-C: the rows stored are kept, rerun to resume).",
              "No traceback is printed unless `--debug` is given (anywhere on the line).", ""]
-    for parser in _subcommands(build_parser()):
+    for parser in _subcommands(build_parser(lazy=False)):
         parts += [f"## `{parser.prog}`", "", "```text", parser.format_help().rstrip(), "```", ""]
     return "\n".join(parts)
 

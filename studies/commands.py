@@ -10,7 +10,6 @@ import contextlib
 import time
 from pathlib import Path
 
-from sensorplan.models import validation
 from sensorplan.models.errors import CheckFailed, InputError
 from sensorplan.studies import boundary
 
@@ -123,7 +122,9 @@ def report_study(args) -> dict:
     from sensorplan.studies import store as stores
 
     study = engine.load_study(args.name)
-    out = Path(validation.path_name("--out", args.out))
+    from sensorplan.models.validation import path_name
+
+    out = Path(path_name("--out", args.out))
     if not (out / stores.FILENAME).is_file() and (out / study.name / stores.FILENAME).is_file():
         out = out / study.name  # the folder of `sensorplan reproduce --out DIR`
     with _writing(out):
@@ -139,17 +140,18 @@ def reproduce_all(args) -> dict:
     from sensorplan.studies.progress import Reproduction
 
     start = time.perf_counter()
-    out = Path(validation.path_name("--out", args.out))
+    from sensorplan.models.validation import path_name
+
+    out = Path(path_name("--out", args.out))
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
-    studies, broken = engine.discover()
-    unknown = [n for n in args.only or () if n not in studies]
+    registered = engine.study_names()
+    unknown = [n for n in args.only or () if n not in registered]
     if unknown:
-        raise InputError("--only", f"unknown study {unknown[0]!r}; registered: {', '.join(studies)}")
+        raise InputError("--only", f"unknown study {unknown[0]!r}; registered: {', '.join(registered)}")
+    studies, broken = engine.discover(args.only)
     plans, errors = {}, {f"module {name}": error for name, error in broken.items()}
     for name, study in studies.items():
-        if args.only and name not in args.only:
-            continue
         try:
             plans[name] = engine.make_plan(study, quick=args.quick, seed=args.seed)
             engine.check_out(out / name, name)
@@ -173,9 +175,9 @@ def reproduce_all(args) -> dict:
     finally:
         engine.close(client)
     wall = time.perf_counter() - start
-    path = report.reproduce_report(out, summaries, errors, wall, args.quick, executor, list(studies))
+    path = report.reproduce_report(out, summaries, errors, wall, args.quick, executor, registered)
     claims = [c for s in summaries for c in s["claims"]]
-    missing = [k for k in report.DISSERTATION_STUDIES if k not in studies]
+    missing = [k for k in report.DISSERTATION_STUDIES if k not in registered]
     lines = [f"ran {len(summaries)} studies in {wall:.1f} s ({executor}); "
              f"{sum(c['reproduced'] for c in claims)}/{len(claims)} claims reproduced"]
     for s in summaries:

@@ -24,7 +24,6 @@ from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.switched import MAX_HORIZON, SwitchedLQ, chapter6_example
 from sensorplan.studies import boundary
 
-NAME = "switched-lq"
 MAX_FILE_BYTES = 16 * 2**20
 HELP = "switched LQ problem of Section 6.3 (6.15)-(6.18): exact, SDRE, multiple shooting, MINLP, relaxation"
 
