@@ -11,7 +11,8 @@ reference OCPs built with it.
 
 >>> from sensorplan.ocp import OCP, FreeTime, Solution
 """
-from sensorplan.ocp.problem import NLP, OCP, Bounded, FreeTime
+from sensorplan.ocp.nlp import NLP
+from sensorplan.ocp.problem import OCP, Bounded, FreeTime
 from sensorplan.ocp.solution import Solution
 
 __all__ = ["OCP", "FreeTime", "Bounded", "NLP", "Solution"]

@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import os
 import sys
 import time
@@ -78,12 +79,21 @@ import numpy as np
 from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.integrators import rk4
 from sensorplan.models.validation import positive_int
+from sensorplan.ocp.compiled import compiled_nlpsol
+from sensorplan.ocp.nlp import NLP
 from sensorplan.ocp.solution import Solution
 
 INTEGRATORS = ("rk4", "cvodes")
 _WORDS = {"state": "the states", "control": "the controls", "parameter": "the parameters",
           "t": "the time t", "T": "the horizon T"}
 SOLVERS = ("ipopt", "fatrop", "sqpmethod", "bonmin")
+#: The solver ``solver="auto"`` picks for a continuous-variable multiple-shooting NLP (stage structure).
+AUTO_STRUCTURED = "fatrop"
+#: IPOPT options of a receding-horizon warm start (``solve(warm=...)``): start from the given duals.
+WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4}
+#: Default of ``compiled``: generate and compile the NLP's functions (cached on disk) when a C compiler exists.
+COMPILED_DEFAULT = False
 
 
 @dataclass(frozen=True)
@@ -144,24 +154,24 @@ class _Constraints:
         return ca.vertcat(*self.g), np.array(self.lb, dtype=float), np.array(self.ub, dtype=float)
 
 
-@dataclass(frozen=True)
-class NLP:
-    """The transcribed NLP, CasADi-example style: ``min f(w, p)  s.t.  lbw <= w <= ubw, lbg <= g(w, p) <= ubg``."""
+def _declaration(method):
+    """A declaring method: timed into ``declare_s``; a successful call drops the cached transcriptions.
 
-    w: object
-    p: object
-    f: object
-    g: object
-    lbw: np.ndarray
-    ubw: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    discrete: list
-    equality: list
-    stage_ng: list
-    nx: int
-    nu: int
-    N: int
+    Each declaring method validates all of its input before it changes
+    anything, so a rejected call leaves the OCP as it was.
+    """
+    @functools.wraps(method)
+    def declare(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            result = method(self, *args, **kwargs)
+            self._transcriptions.clear()
+            self._solvers.clear()
+            self._node_functions = None
+            return result
+        finally:
+            self._declare_s += time.perf_counter() - start
+    return declare
 
 
 class OCP:
@@ -207,7 +217,9 @@ class OCP:
         self._initial = _Constraints()
         self._final = _Constraints()
         self._solvers: dict = {}
-        self._transcription = None
+        self._transcriptions: dict = {}
+        self._node_functions = None
+        self._declare_s = 0.0
 
     # ------------------------------------------------------------------ declarations
     @property
@@ -238,17 +250,19 @@ class OCP:
             raise InputError(f"{kind} {name!r}", "declare every state and control before the dynamics")
         self._variables.append(_Variable(name, symbol, kind, discrete, per_interval))
         self._bounds[name] = (np.full(n, -np.inf), np.full(n, np.inf))
-        self._transcription = None
         return symbol
 
+    @_declaration
     def state(self, name: str, n: int = 1) -> ca.SX:
         """Declare a differential (or discrete-time) state of ``n`` entries; returns its SX symbol."""
         return self._declare(name, n, "state")
 
+    @_declaration
     def control(self, name: str, n: int = 1, discrete: bool = False) -> ca.SX:
         """Declare a piecewise-constant control; ``discrete=True`` makes it integer-valued (bonmin)."""
         return self._declare(name, n, "control", bool(discrete))
 
+    @_declaration
     def parameter(self, name: str, n: int = 1, grid: str = "global") -> ca.SX:
         """Declare a parameter whose value is given to :meth:`solve` (``params={name: value}``).
 
@@ -315,6 +329,7 @@ class OCP:
             raise InputError(fieldname, "contains NaN")
         return expr
 
+    @_declaration
     def set_ode(self, rhs, integrator: str = "rk4", substeps: int = 1) -> None:
         """Continuous dynamics ``xdot = rhs(x, u, p, t)``, discretised by ``integrator`` per interval.
 
@@ -336,8 +351,8 @@ class OCP:
         if integrator not in INTEGRATORS:
             raise InputError("integrator", f"expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
         self._dynamics = ("ode", rhs, integrator, positive_int("substeps", substeps))
-        self._transcription = None
 
+    @_declaration
     def set_discrete(self, x_next) -> None:
         """Discrete-time dynamics ``x_{k+1} = x_next(x_k, u_k, p, t_k)``; stage costs are then summed."""
         if self.nx == 0:
@@ -346,20 +361,20 @@ class OCP:
         if x_next.shape != (self.nx, 1):
             raise InputError("discrete dynamics", f"expected {self.nx}x1, got {x_next.shape[0]}x{x_next.shape[1]}")
         self._dynamics = ("discrete", x_next)
-        self._transcription = None
 
+    @_declaration
     def add_stage_cost(self, expr) -> None:
         """Add a Lagrange term ``integral L(x, u, p, t) dt`` (a sum over ``k`` for discrete dynamics)."""
         expr = self._scalar("stage cost", expr)
         self._stage_cost = self._stage_cost + expr
-        self._transcription = None
 
+    @_declaration
     def add_terminal_cost(self, expr) -> None:
         """Add a Mayer term ``M(x(t0 + T), p, T)``."""
         expr = self._scalar("terminal cost", expr, ("state", "parameter", "T"))
         self._terminal_cost = self._terminal_cost + expr
-        self._transcription = None
 
+    @_declaration
     def minimize_time(self, weight: float = 1.0) -> None:
         """Add ``weight * T`` to the objective (minimum-time problems; needs a :class:`FreeTime` horizon)."""
         if self._free_time is None:
@@ -367,7 +382,6 @@ class OCP:
         if not np.isfinite(weight) or weight <= 0:
             raise InputError("weight", f"expected a positive number, got {weight!r}")
         self._time_weight += float(weight)
-        self._transcription = None
 
     def _scalar(self, fieldname, expr, allow=("state", "control", "parameter", "t", "T")):
         expr = self._expression(fieldname, expr, allow)
@@ -380,16 +394,19 @@ class OCP:
         """The constraint ``lb <= expr <= ub`` (Python cannot chain comparisons of symbols)."""
         return Bounded(lb, expr, ub)
 
+    @_declaration
     def subject_to(self, constraint) -> None:
         """Path constraint at every node (see the module conventions)."""
         self._add_constraint("path constraint", constraint, self._path,
                              ("state", "control", "parameter", "t", "T"))
 
+    @_declaration
     def subject_to_initial(self, constraint) -> None:
         """Boundary constraint at ``t0`` (on ``x_0``, ``u_0``, parameters)."""
         self._add_constraint("initial constraint", constraint, self._initial,
                              ("state", "control", "parameter", "t", "T"))
 
+    @_declaration
     def subject_to_final(self, constraint) -> None:
         """Boundary constraint at ``t0 + T`` (on ``x_N``, parameters, ``T``)."""
         self._add_constraint("final constraint", constraint, self._final, ("state", "parameter", "t", "T"))
@@ -400,12 +417,13 @@ class OCP:
             self._expression(fieldname, g, allow)
         for g, lb, ub in rows:
             target.add(g, lb, ub)
-        self._transcription = None
 
     def _parse_constraint(self, fieldname, constraint):
         """Yield scalar rows ``(g, lb, ub)`` of a constraint expression."""
         if isinstance(constraint, Bounded):
             expr = self._expression(fieldname, constraint.expr)
+            if any(expr[i].is_op(op) for i in range(expr.numel()) for op in (ca.OP_EQ, ca.OP_LE, ca.OP_LT)):
+                raise InputError(fieldname, "ocp.bounded(lb, g, ub) takes an expression g, not a comparison")
             n = expr.numel()
             lb = _numeric_bound(f"{fieldname} lb", constraint.lb, n)
             ub = _numeric_bound(f"{fieldname} ub", constraint.ub, n)
@@ -436,6 +454,7 @@ class OCP:
             else:
                 yield (left - right, 0.0, 0.0) if kind == "==" else (left - right, -np.inf, 0.0)
 
+    @_declaration
     def set_bounds(self, var, lb, ub) -> None:
         """Box bounds ``lb <= var <= ub`` on a declared state or control (or entries of one), at every node.
 
@@ -449,13 +468,13 @@ class OCP:
         ub = _numeric_bound("bounds ub", ub, n)
         if np.any(lb > ub):
             raise InputError("bounds", f"lower bound exceeds upper bound: {lb} > {ub}")
-        for i in range(n):
-            owner, index = self._locate(var[i])
+        entries = [self._locate(var[i]) for i in range(n)]
+        for owner, _ in entries:
             if owner.kind == "parameter":
                 raise InputError("bounds", f"{owner.name!r} is a parameter; bound states and controls")
-            lo, hi = self._bounds[owner.name]
-            lo[index], hi[index] = lb[i], ub[i]
-        self._transcription = None
+        for (owner, index), lo, hi in zip(entries, lb, ub):
+            self._bounds[owner.name][0][index] = lo
+            self._bounds[owner.name][1][index] = hi
 
     def _locate(self, element: ca.SX):
         for v in self._variables:
@@ -472,11 +491,16 @@ class OCP:
         ub = np.concatenate([self._bounds[v.name][1] for v in variables])
         return lb, ub
 
-    # ------------------------------------------------------------------ transcription
-    def _functions(self):
+    # ------------------------------------------------------------------ node functions
+    def _functions(self) -> dict:
         """Node functions of ``(x, u, p, t, T)``, built once per declaration."""
         if self._dynamics is None:
             raise InputError("dynamics", "call set_ode(...) or set_discrete(...) before solving")
+        if self._node_functions is None:
+            self._node_functions = self._build_functions()
+        return self._node_functions
+
+    def _build_functions(self) -> dict:
         x, u, p, t, T = self.x, self.u, self.p, self.t, self._T_symbol
         args, names = [x, u, p, t, T], ["x", "u", "p", "t", "T"]
         functions = {}
@@ -504,109 +528,191 @@ class OCP:
         functions["terminal"] = ca.Function("terminal", args, [self._terminal_cost], names, ["M"])
         return functions
 
-    def transcribe(self) -> NLP:
-        """The multiple-shooting NLP (built once and cached until a declaration changes)."""
-        if self._transcription is not None:
-            return self._transcription
+    @property
+    def continuous(self) -> bool:
+        """True for an ODE (``set_ode``), False for discrete-time dynamics (``set_discrete``)."""
+        self._functions()
+        return self._dynamics[0] == "ode"
+
+    def integrate(self, x, u, p, t: float, h: float, T: float) -> np.ndarray:
+        """The state ``h`` seconds after ``x`` at time ``t`` under the constant control ``u``.
+
+        Uses the transcription's own integrator (one interval's RK4 substeps or
+        CVODES, stretched to ``h``); for discrete dynamics one step. ``p`` holds
+        the parameters seen at the node (:meth:`node_parameters`), ``T`` the horizon (s).
+        Returns shape (nx,).
+        """
+        return np.asarray(self._functions()["step"](x, u, p, t, h, T)[0]).ravel()
+
+    def node_function(self, fieldname: str, expr) -> tuple[ca.Function, bool]:
+        """``(f(x, u, p, t, T), uses_control)`` of an expression of the OCP's symbols, checked as ``fieldname``."""
+        expr = self._expression(fieldname, expr)
+        f = ca.Function("value", [self.x, self.u, self.p, self.t, self._T_symbol], [ca.vec(expr)])
+        return f, bool(self.nu and ca.depends_on(expr, self.u))
+
+    # ------------------------------------------------------------------ transcription
+    def transcribe(self, time_state: bool = False, mapped: bool = False) -> NLP:
+        """The multiple-shooting NLP (built once per form and cached until a declaration changes).
+
+        Parameters
+        ----------
+        time_state : bool
+            Carry a free horizon as a constant state ``T_k`` (``T_{k+1} = T_k``),
+            the fixed-horizon stage form that fatrop accepts: time is scaled to
+            ``tau = (t - t0) / T`` in [0, 1], so ``dx/dtau = T f``. Ignored for a fixed horizon.
+        mapped : bool
+            Build an MX graph in which every node function is mapped over the
+            horizon (one stage function and its derivatives: compact generated code).
+        """
+        time_state = bool(time_state) and self.free_time
+        key = (time_state, bool(mapped))
+        if key not in self._transcriptions:
+            start = time.perf_counter()
+            nlp = self._transcribe(time_state, bool(mapped))
+            self._transcriptions[key] = (nlp, time.perf_counter() - start)
+        return self._transcriptions[key][0]
+
+    def _transcribe(self, time_state: bool, mapped: bool) -> NLP:
         functions = self._functions()
-        symbolic = ca.MX if self._dynamics[0] == "ode" and self._dynamics[2] == "cvodes" else ca.SX
+        cvodes = self._dynamics[0] == "ode" and self._dynamics[2] == "cvodes"
+        symbolic = ca.MX if cvodes or mapped else ca.SX
         N, nx, nu = self.N, self.nx, self.nu
-        X = [symbolic.sym(f"X_{k}", nx) for k in range(N + 1)]
+        ns = nx + int(time_state)
+        S = [symbolic.sym(f"X_{k}", ns) for k in range(N + 1)]
         U = [symbolic.sym(f"U_{k}", nu) for k in range(N)]
         P = symbolic.sym("P", self._n_parameters())
-        P_node = [self._node_parameters(P, k) for k in range(N + 1)]
-        T = symbolic.sym("T") if self.free_time else self._T_value
-        dt = T / N
-        x_lb, x_ub = self._stacked_bounds("state")
-        u_lb, u_ub = self._stacked_bounds("control")
-        u_discrete = [d for v in self._of("control") for d in [v.discrete] * v.symbol.numel()]
+        P_node = [self.node_parameters(P, k) for k in range(N + 1)]
+        X = [s[:nx] for s in S] if time_state else S
+        if time_state:
+            T_node = [s[nx] for s in S]
+        else:
+            T_node = [symbolic.sym("T") if self.free_time else self._T_value] * (N + 1)
+        t_node = [self.t0 + k * T_node[k] / N for k in range(N + 1)]
+        u_none = symbolic(nu, 1)
+        at_nodes = _mapped if mapped else _per_node
+        x_end, q = at_nodes(functions["step"], [X[:N], U, P_node[:N], t_node[:N], [T / N for T in T_node[:N]],
+                                                T_node[:N]])
+        path_x = at_nodes(functions["path_x"][0], [X, U + [u_none], P_node, t_node, T_node])[0]
+        path_u = at_nodes(functions["path_u"][0], [X[:N], U, P_node[:N], t_node[:N], T_node[:N]])[0]
+        boundary = {"initial": (X[0], U[0], P_node[0], t_node[0], T_node[0]),
+                    "final": (X[N], u_none, P_node[N], t_node[N], T_node[N])}
 
-        w, lbw, ubw, discrete = [], [], [], []
-        g, lbg, ubg = [], [], []
-        stage_ng = []  # constraints other than the gaps, per node (fatrop's stage structure)
-        cost = 0
+        g, lbg, ubg, rows = [], [], [], []
 
-        def add_g(expr, lb, ub):
+        def add(node_rows, group, expr, lb, ub):
             if expr.numel():
+                start = sum(e.numel() for e in g)
+                node_rows[group] = (start, start + expr.numel())
                 g.append(expr)
                 lbg.append(lb)
                 ubg.append(ub)
 
-        step = functions["step"]
-        for k in range(N):
-            t_k = self.t0 + k * dt
-            w += [X[k], U[k]]
-            lbw += [x_lb, u_lb]
-            ubw += [x_ub, u_ub]
-            discrete += [False] * nx + u_discrete
-            x_end, q = step(X[k], U[k], P_node[k], t_k, dt, T)
-            cost = cost + q
-            add_g(X[k + 1] - x_end, np.zeros(nx), np.zeros(nx))  # fatrop wants x_{k+1} - F(x_k, u_k)
-            if k == 0:
-                f, lb, ub = functions["initial"]
-                add_g(f(X[0], U[0], P_node[0], t_k, T), lb, ub)
-            for key in ("path_x", "path_u"):
-                f, lb, ub = functions[key]
-                add_g(f(X[k], U[k], P_node[k], t_k, T), lb, ub)
-            stage_ng.append(sum(len(b) for b in lbg) - nx * (k + 1) - sum(stage_ng))
-        t_N = self.t0 + N * dt
-        u_none = symbolic(nu, 1) if nu else symbolic(0, 1)
-        w.append(X[N])
-        lbw.append(x_lb)
-        ubw.append(x_ub)
-        discrete += [False] * nx
-        f, lb, ub = functions["path_x"]
-        add_g(f(X[N], u_none, P_node[N], t_N, T), lb, ub)
-        f, lb, ub = functions["final"]
-        add_g(f(X[N], u_none, P_node[N], t_N, T), lb, ub)
-        stage_ng.append(sum(len(b) for b in lbg) - nx * N - sum(stage_ng))
-        cost = cost + functions["terminal"](X[N], u_none, P_node[N], t_N, T)
+        for k in range(N + 1):
+            node = {}
+            if k < N:  # fatrop wants the gap as s_{k+1} - F(s_k, u_k)
+                s_next = ca.vertcat(x_end[k], T_node[k]) if time_state else x_end[k]
+                add(node, "gap", S[k + 1] - s_next, np.zeros(ns), np.zeros(ns))
+            for group, values, nodes in (("initial", None, (0,)), ("path_x", path_x, range(N + 1)),
+                                         ("path_u", path_u, range(N)), ("final", None, (N,))):
+                if k in nodes:
+                    f, lb, ub = functions[group]
+                    add(node, group, f(*boundary[group]) if values is None else values[k], lb, ub)
+            rows.append(node)
+        cost = sum(q[1:], q[0]) + functions["terminal"](*boundary["final"])
+        x_lb, x_ub = self._stacked_bounds("state")
+        u_lb, u_ub = self._stacked_bounds("control")
+        if time_state:
+            x_lb = np.append(x_lb, self._free_time.lb)
+            x_ub = np.append(x_ub, self._free_time.ub)
+        u_discrete = [d for v in self._of("control") for d in [v.discrete] * v.symbol.numel()]
+        w = [e for k in range(N) for e in (S[k], U[k])] + [S[N]]
+        lbw, ubw = [x_lb, u_lb] * N + [x_lb], [x_ub, u_ub] * N + [x_ub]
+        discrete = ([False] * ns + u_discrete) * N + [False] * ns
         if self.free_time:
-            w.append(T)
-            lbw.append([self._free_time.lb])
-            ubw.append([self._free_time.ub])
-            discrete.append(False)
-            cost = cost + self._time_weight * T
+            cost = cost + self._time_weight * T_node[0]
+            if not time_state:
+                w.append(T_node[0])
+                lbw.append([self._free_time.lb])
+                ubw.append([self._free_time.ub])
+                discrete.append(False)
         lbg_all = np.concatenate(lbg) if lbg else np.zeros(0)
         ubg_all = np.concatenate(ubg) if ubg else np.zeros(0)
-        self._transcription = NLP(
-            w=ca.vertcat(*w), p=P, f=cost, g=ca.vertcat(*g) if g else symbolic(0, 1),
-            lbw=np.concatenate([np.asarray(b, dtype=float) for b in lbw]),
-            ubw=np.concatenate([np.asarray(b, dtype=float) for b in ubw]),
-            lbg=lbg_all, ubg=ubg_all, discrete=discrete, equality=[bool(e) for e in lbg_all == ubg_all],
-            stage_ng=stage_ng, nx=nx, nu=nu, N=N)
-        self._step = step
-        self._solvers.clear()
-        return self._transcription
+        stage_ng = [sum(b - a for group, (a, b) in node.items() if group != "gap") for node in rows]
+        return NLP(w=ca.vertcat(*w), p=P, f=cost, g=ca.vertcat(*g) if g else symbolic(0, 1),
+                   lbw=np.concatenate([np.asarray(b, dtype=float) for b in lbw]),
+                   ubw=np.concatenate([np.asarray(b, dtype=float) for b in ubw]),
+                   lbg=lbg_all, ubg=ubg_all, discrete=discrete, equality=[bool(e) for e in lbg_all == ubg_all],
+                   stage_ng=stage_ng, rows=rows, nx=nx, nu=nu, N=N, free_time=self.free_time,
+                   time_state=time_state)
 
     # ------------------------------------------------------------------ solving
-    def solver(self, solver: str = "ipopt", options: dict | None = None) -> ca.Function:
-        """The :func:`casadi.nlpsol` of the transcription (built once per solver and options)."""
-        if solver not in SOLVERS:
-            raise InputError("solver", f"expected one of {', '.join(SOLVERS)}, got {solver!r}")
-        if solver == "fatrop" and self.free_time:
-            raise InputError("solver", "fatrop needs a fixed horizon here (its stage structure has no global T)")
-        nlp = self.transcribe()
-        if any(nlp.discrete) and solver != "bonmin":
-            raise InputError("solver", f"discrete controls need a mixed-integer solver (bonmin), got {solver!r}")
+    def choose_solver(self, solver: str = "auto", options: dict | None = None) -> str:
+        """The nlpsol plugin for ``solver``.
+
+        ``"auto"``: the plugin that ``options`` address (``"ipopt.tol"`` ->
+        IPOPT), else bonmin for discrete controls, IPOPT for CVODES dynamics,
+        and fatrop otherwise (the multiple-shooting NLP has its stage structure).
+        """
+        if solver not in SOLVERS + ("auto",):
+            raise InputError("solver", f"expected 'auto' or one of {', '.join(SOLVERS)}, got {solver!r}")
+        if solver != "auto":
+            return solver
+        self._functions()
+        addressed = {key.split(".", 1)[0] for key in (options or {}) if isinstance(key, str) and "." in key}
+        if len(addressed & set(SOLVERS)) == 1:
+            return (addressed & set(SOLVERS)).pop()
+        if any(v.discrete for v in self._of("control")):
+            return "bonmin"
+        if self._dynamics[0] == "ode" and self._dynamics[2] == "cvodes":
+            return "ipopt"
+        return AUTO_STRUCTURED
+
+    def solver(self, solver: str = "auto", options: dict | None = None, compiled: bool | None = None) -> ca.Function:
+        """The :func:`casadi.nlpsol` of the transcription (built once per solver, options and ``compiled``)."""
+        return self._solver(solver, options, compiled, verbose=False)[0]
+
+    def _solver(self, solver, options, compiled, verbose):
+        """``(nlpsol, nlp, setup timings, compiled)``, cached per solver, options, compiled and verbose."""
         if options is not None and not isinstance(options, dict):
             raise InputError("options", f"expected a dict of nlpsol options, got {type(options).__name__}")
-        key = (solver, repr(sorted((options or {}).items())))
-        if key not in self._solvers:
-            opts = _default_options(solver, nlp)
-            opts.update(options or {})
-            start = time.perf_counter()
-            try:
-                function = ca.nlpsol(f"ocp_{solver}", solver, {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g},
-                                     opts)
-            except RuntimeError as exc:  # CasADi/plugin rejects an option: bad input, not a solver failure
-                reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
-                raise InputError("options", f"{solver} rejects the options: {reason}") from None
-            self._solvers[key] = (function, time.perf_counter() - start)
-        return self._solvers[key][0]
+        solver = self.choose_solver(solver, options)
+        compiled = COMPILED_DEFAULT if compiled is None else bool(compiled)
+        key = (solver, repr(sorted((options or {}).items())), compiled, bool(verbose))
+        if key in self._solvers:
+            return self._solvers[key]
+        self._functions()  # the dynamics must be declared
+        cvodes = self._dynamics[0] == "ode" and self._dynamics[2] == "cvodes"
+        mapped = compiled and not cvodes
+        nlp = self.transcribe(time_state=solver == "fatrop", mapped=mapped)
+        if any(nlp.discrete) and solver != "bonmin":
+            raise InputError("solver", f"discrete controls need a mixed-integer solver (bonmin), got {solver!r}")
+        opts = {} if verbose else _silent_options(solver)
+        opts.update(_structure_options(solver, nlp))
+        opts.update(options or {})
+        start = time.perf_counter()
+        try:
+            built = compiled_nlpsol(f"ocp_{solver}", solver, _problem(nlp), opts) if mapped else None
+            if built is None:
+                if mapped:  # no compiler: the SX form is the faster one in the virtual machine
+                    mapped = False
+                    nlp = self.transcribe(time_state=solver == "fatrop")
+                    start = time.perf_counter()
+                function, compile_s = ca.nlpsol(f"ocp_{solver}", solver, _problem(nlp), opts), 0.0
+            else:
+                function, compile_s = built
+        except RuntimeError as exc:  # CasADi/plugin rejects an option: bad input, not a solver failure
+            reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
+            raise InputError("options", f"{solver} rejects the options: {reason}") from None
+        transcribe_s = self._transcriptions[(nlp.time_state, mapped)][1]
+        nlpsol_s = time.perf_counter() - start - compile_s
+        setup = {"transcribe_s": transcribe_s, "compile_s": compile_s, "nlpsol_s": nlpsol_s,
+                 "build_s": transcribe_s + compile_s + nlpsol_s}
+        self._solvers[key] = (function, nlp, setup, mapped)
+        return self._solvers[key]
 
-    def solve(self, params: dict | None = None, guess=None, solver: str = "ipopt",
-              options: dict | None = None, strict: bool = True, verbose: bool = False) -> Solution:
+    def solve(self, params: dict | None = None, guess=None, solver: str = "auto", options: dict | None = None,
+              strict: bool = True, verbose: bool = False, warm: Solution | None = None,
+              compiled: bool | None = None) -> Solution:
         """Solve the OCP.
 
         Parameters
@@ -616,54 +722,87 @@ class OCP:
         guess : dict | Solution | None
             Initial guess: ``{name: value}`` with, per state, a constant (n,)
             or a trajectory (N+1, n); per control a constant (n,) or (N, n);
-            ``"T"`` for a free horizon. A :class:`Solution` warm-starts from
-            its iterate and multipliers. Unset entries start at 0 (or at the bound nearest 0),
-            ``T`` at ``FreeTime.guess``.
-        solver : {"ipopt", "fatrop", "sqpmethod", "bonmin"}
+            ``"T"`` for a free horizon. A :class:`Solution` starts from its
+            iterate and multipliers. Unset entries start at 0 (or at the bound
+            nearest 0), ``T`` at ``FreeTime.guess``.
+        solver : {"auto", "ipopt", "fatrop", "sqpmethod", "bonmin"}
+            ``"auto"``: see :meth:`choose_solver`. fatrop with a free horizon
+            solves the time-scaled form (``transcribe(time_state=True)``).
         options : dict
             CasADi ``nlpsol`` options, merged over the silent defaults.
         strict : bool
             Raise :class:`SolverError` on failure (default) or return the
             solution with ``success False``.
         verbose : bool
-            Let bonmin print its log (it ignores its log-level options, so by
-            default its stdout is discarded while it runs). Other solvers print
-            according to ``options``.
+            Drop the silent defaults: the solver prints its log (bonmin's
+            stdout is otherwise discarded, as it ignores its log levels).
+        warm : Solution | None
+            Receding-horizon warm start from the solution of the previous
+            horizon: primal values and multipliers shifted one interval
+            (node ``k`` starts at the previous node ``k + 1``, the last one
+            repeated), with IPOPT's warm-start options (:data:`WARM_OPTIONS`,
+            overridable through ``options``). Excludes ``guess``.
+        compiled : bool | None
+            Evaluate the NLP's functions from generated, compiled C code (cached
+            on disk, see :mod:`sensorplan.ocp.compiled`); None: :data:`COMPILED_DEFAULT`.
         """
-        function = self.solver(solver, options)
-        build_s = self._solvers[(solver, repr(sorted((options or {}).items())))][1]
-        nlp = self._transcription
+        if warm is not None:
+            if guess is not None:
+                raise InputError("warm", "give either guess= or warm=, not both")
+            if not isinstance(warm, Solution) or warm.x.shape != (self.N + 1, self.nx):
+                raise InputError("warm", "expected a Solution of this OCP (same N and states)")
+            if self.choose_solver(solver, options) == "ipopt":
+                options = {**WARM_OPTIONS, **(options or {})}
+        function, nlp, setup, compiled = self._solver(solver, options, compiled, verbose)
+        solver = self.choose_solver(solver, options)
         p = self._parameter_vector(params or {})
-        w0 = self._initial_guess(guess, nlp)
+        if warm is not None:
+            w0, multipliers = self._shifted(warm, nlp)
+        else:
+            w0, multipliers = self._initial_guess(guess, nlp), _multipliers(guess, nlp)
         silence = _native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
         start = time.perf_counter()
         with silence:
-            result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg,
-                              **_multipliers(guess, nlp))
+            result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg, **multipliers)
         solve_s = time.perf_counter() - start
         stats = function.stats()
         status = stats.get("return_status")
         if not isinstance(status, str):  # fatrop, bonmin report numbers: use CasADi's unified status
             status = str(stats.get("unified_return_status", status))
         success = bool(stats.get("success", False))
-        sol = Solution.from_nlp(self, np.asarray(result["x"]).ravel(), p, float(result["f"]),
-                                status=status, success=success, solver=solver,
-                                iterations=int(stats.get("iter_count", -1)),
-                                timings={"build_s": build_s, "solve_s": solve_s,
-                                         "solver_wall_s": float(stats.get("t_wall_total", np.nan))},
-                                lam_g=np.asarray(result["lam_g"]).ravel(),
-                                lam_x=np.asarray(result["lam_x"]).ravel())
+        timings = {"declare_s": self._declare_s, **setup, "solve_s": solve_s,
+                   "solver_wall_s": float(stats.get("t_wall_total", np.nan)),
+                   "function_s": sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))}
+        x, u, T = nlp.unpack(result["x"])
+        sol = Solution(t=self.t0 + (self.T if T is None else T) * np.arange(self.N + 1) / self.N, x=x, u=u,
+                       T=float(self.T if T is None else T), cost=float(result["f"]), status=status,
+                       success=success, iterations=int(stats.get("iter_count", -1)), timings=timings,
+                       solver=solver, w=np.asarray(result["x"]).ravel(), p=p,
+                       lam_x=np.asarray(result["lam_x"]).ravel(), lam_g=np.asarray(result["lam_g"]).ravel(),
+                       problem=self, time_state=nlp.time_state, compiled=compiled)
         if strict and not success:
             raise SolverError(solver, status, f"OCP with N={self.N} did not converge")
         return sol
+
+    def _shifted(self, warm: Solution, nlp: NLP) -> tuple[np.ndarray, dict]:
+        """Primal start and multipliers of ``warm`` shifted one interval (multipliers when the layout matches)."""
+        x, u = np.vstack([warm.x[1:], warm.x[-1:]]), np.vstack([warm.u[1:], warm.u[-1:]])
+        w0 = nlp.pack(x, u, warm.T if self.free_time else None)
+        same_layout = warm.time_state == nlp.time_state and warm.lam_g is not None \
+            and warm.lam_g.shape == nlp.lbg.shape and warm.lam_x.shape == nlp.lbw.shape
+        if not same_layout:
+            return w0, {}
+        return w0, {"lam_x0": nlp.shift_bound_multipliers(warm.lam_x),
+                    "lam_g0": nlp.shift_constraint_multipliers(warm.lam_g)}
 
     def _n_parameters(self) -> int:
         """Length of the NLP parameter vector: global values, then N rows of per-interval values."""
         sizes = [(v.symbol.numel(), v.per_interval) for v in self._of("parameter")]
         return sum(n * (self.N if per_interval else 1) for n, per_interval in sizes)
 
-    def _node_parameters(self, P, k: int):
-        """The parameters seen at node ``k`` (in the order of :attr:`p`), sliced from the NLP vector ``P``."""
+    def node_parameters(self, P, k: int):
+        """The parameters seen at node ``k`` (in the order of :attr:`p`), sliced from the NLP vector ``P``
+        (global values, then one row of per-interval values per interval; node ``N`` sees row ``N-1``)."""
         variables = self._of("parameter")
         n_global = sum(v.symbol.numel() for v in variables if not v.per_interval)
         n_stage = sum(v.symbol.numel() for v in variables if v.per_interval)
@@ -702,14 +841,13 @@ class OCP:
 
     def _initial_guess(self, guess, nlp: NLP) -> np.ndarray:
         if isinstance(guess, Solution):
-            if guess.w.shape != nlp.lbw.shape:
+            if guess.x.shape != (self.N + 1, self.nx) or guess.u.shape != (self.N, self.nu):
                 raise InputError("guess", "the solution comes from a different OCP")
-            return guess.w
+            return nlp.pack(guess.x, guess.u, guess.T if self.free_time else None)
         guess = dict(guess or {})
         N, nx, nu = self.N, self.nx, self.nu
         X = np.zeros((N + 1, nx))
         U = np.zeros((N, nu))
-        offset = 0
         for kind, grid in (("state", X), ("control", U)):
             offset = 0
             for v in self._of(kind):
@@ -719,24 +857,42 @@ class OCP:
                 if v.name in guess:
                     grid[:, offset:offset + n] = _trajectory(f"guess[{v.name!r}]", guess.pop(v.name), grid.shape[0], n)
                 offset += n
-        parts = []
-        for k in range(N):
-            parts += [X[k], U[k]]
-        parts.append(X[N])
+        T = None
         if self.free_time:
-            T = guess.pop("T", self._free_time.guess)
-            parts.append(_numeric_vector("guess['T']", T, 1))
+            T = _numeric_vector("guess['T']", guess.pop("T", self._free_time.guess), 1)[0]
         if guess:
             raise InputError("guess", f"unknown name(s) {sorted(guess)}")
-        return np.concatenate(parts)
+        return nlp.pack(X, U, T)
 
 
 def _multipliers(guess, nlp: NLP) -> dict:
-    """``lam_x0, lam_g0`` from a previous solution (used by solvers that warm-start duals,
-    e.g. IPOPT with ``ipopt.warm_start_init_point yes``)."""
-    if isinstance(guess, Solution) and guess.lam_g is not None and guess.lam_g.shape == nlp.lbg.shape:
+    """``lam_x0, lam_g0`` from a previous solution of the same transcription (used by solvers that
+    warm-start duals, e.g. IPOPT with ``ipopt.warm_start_init_point yes``)."""
+    if isinstance(guess, Solution) and guess.lam_g is not None and guess.lam_g.shape == nlp.lbg.shape \
+            and guess.time_state == nlp.time_state:
         return {"lam_x0": guess.lam_x, "lam_g0": guess.lam_g}
     return {}
+
+
+def _per_node(function: ca.Function, columns: list) -> list:
+    """Outputs of ``function`` at every node: ``outputs[i][k]`` from the arguments ``columns[j][k]``."""
+    calls = [function(*args) for args in zip(*columns)]
+    calls = [call if isinstance(call, (list, tuple)) else [call] for call in calls]
+    return [list(outputs) for outputs in zip(*calls)]
+
+
+def _mapped(function: ca.Function, columns: list) -> list:
+    """:func:`_per_node` with one ``function.map`` over the nodes (a single call in the MX graph)."""
+    n = len(columns[0])
+    if all(function.numel_out(i) == 0 for i in range(function.n_out())):
+        return [[ca.MX(function.size1_out(i), 1) for _ in range(n)] for i in range(function.n_out())]
+    outputs = function.map(n)(*[ca.horzcat(*column) for column in columns])
+    outputs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
+    return [ca.horzsplit(output) for output in outputs]
+
+
+def _problem(nlp: NLP) -> dict:
+    return {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
 
 
 def _step_function(ode: ca.Function, nx: int, nu: int, npar: int, integrator: str, substeps: int) -> ca.Function:
@@ -790,25 +946,38 @@ def _flush_c_stdio() -> None:
         pass
 
 
-def _default_options(solver: str, nlp: NLP) -> dict:
+def _silent_options(solver: str) -> dict:
+    """The options that keep ``solver`` quiet (and record its timing breakdown)."""
     if solver == "ipopt":
         return {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "record_time": True}
     if solver == "fatrop":
-        return {"structure_detection": "manual", "N": nlp.N, "nx": [nlp.nx] * (nlp.N + 1),
-                "nu": [nlp.nu] * nlp.N + [0], "ng": nlp.stage_ng, "equality": nlp.equality,
-                "print_time": False, "fatrop.print_level": 0}
+        return {"print_time": False, "fatrop.print_level": 0, "record_time": True}
     if solver == "sqpmethod":
         return {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
-                "qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
-                                                    "error_on_fail": False}}
-    return {"print_time": False, "discrete": nlp.discrete, "bonmin.print_level": 0, "bonmin.bb_log_level": 0,
+                "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False}}
+    return {"print_time": False, "bonmin.print_level": 0, "bonmin.bb_log_level": 0,
             "bonmin.nlp_log_level": 0, "bonmin.sb": "yes"}
+
+
+def _structure_options(solver: str, nlp: NLP) -> dict:
+    """What ``solver`` needs to know of the NLP: fatrop's stage structure, bonmin's integer variables."""
+    if solver == "fatrop":
+        return {"structure_detection": "manual", "N": nlp.N, "nx": [nlp.ns] * (nlp.N + 1),
+                "nu": [nlp.nu] * nlp.N + [0], "ng": nlp.stage_ng, "equality": nlp.equality}
+    if solver == "sqpmethod":
+        return {"qpsol": "qrqp"}
+    if solver == "bonmin":
+        return {"discrete": nlp.discrete}
+    return {}
 
 
 def _numeric_bound(fieldname, value, n) -> np.ndarray:
     if isinstance(value, (ca.SX, ca.MX)):
         raise InputError(fieldname, "bounds must be numbers; move a symbolic bound into the expression")
-    arr = np.asarray(value, dtype=float).ravel() if not np.isscalar(value) else np.full(n, float(value))
+    try:
+        arr = np.asarray(value, dtype=float).ravel() if not np.isscalar(value) else np.full(n, float(value))
+    except (TypeError, ValueError):
+        raise InputError(fieldname, f"expected numbers, got {value!r}") from None
     if arr.size == 1:
         arr = np.full(n, arr[0])
     if arr.size != n:

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from sensorplan.models.errors import InputError
@@ -32,13 +31,25 @@ class Solution:
     iterations : int
         Solver iterations (-1 when the solver does not report them).
     timings : dict
-        ``build_s`` (creating the nlpsol, once per build), ``solve_s`` (wall
-        time of the solver call) and ``solver_wall_s`` (the solver's own
-        ``t_wall_total``), in seconds.
+        Seconds: ``declare_s`` (the declaring calls so far), ``transcribe_s``
+        (building the NLP), ``compile_s`` (code generation and compilation, 0
+        when cached or not compiled), ``nlpsol_s`` (creating the solver),
+        ``build_s`` (their sum; incurred once per build, reported with every
+        solve), ``solve_s`` (wall time of the solver call), ``solver_wall_s``
+        (the solver's own ``t_wall_total``) and ``function_s`` (its time in
+        the NLP's function evaluations).
+    solver : str
+        The nlpsol plugin that solved it.
     w, lam_x, lam_g : ndarray
         The NLP iterate and its multipliers (to warm-start, or for sensitivities).
     p : ndarray
         The NLP parameter vector (global values, then per-interval rows).
+    problem : OCP
+        The OCP that was solved.
+    time_state : bool
+        Whether the NLP carried the horizon as a state (fatrop with a free horizon).
+    compiled : bool
+        Whether its functions were evaluated from compiled code.
     """
 
     t: np.ndarray
@@ -55,18 +66,9 @@ class Solution:
     p: np.ndarray
     lam_x: np.ndarray = field(repr=False, default=None)
     lam_g: np.ndarray = field(repr=False, default=None)
-    _ocp: object = field(repr=False, default=None)
-
-    @classmethod
-    def from_nlp(cls, ocp, w, p, cost, *, status, success, solver, iterations, timings, lam_g, lam_x):
-        N, nx, nu = ocp.N, ocp.nx, ocp.nu
-        stages = w[:N * (nx + nu)].reshape(N, nx + nu)
-        x = np.vstack([stages[:, :nx], w[N * (nx + nu):N * (nx + nu) + nx]])
-        u = stages[:, nx:].copy()
-        T = float(w[-1]) if ocp.free_time else float(ocp.T)
-        t = ocp.t0 + T * np.arange(N + 1) / N
-        return cls(t=t, x=x, u=u, T=T, cost=cost, status=status, success=success, iterations=iterations,
-                   timings=timings, solver=solver, w=w, p=p, lam_x=lam_x, lam_g=lam_g, _ocp=ocp)
+    problem: object = field(repr=False, default=None)
+    time_state: bool = False
+    compiled: bool = False
 
     def sample(self, t_fine) -> tuple[np.ndarray, np.ndarray]:
         """States and controls on a finer time grid.
@@ -85,7 +87,7 @@ class Solution:
         x : ndarray (M, nx)
         u : ndarray (M, nu)
         """
-        ocp = self._ocp
+        ocp = self.problem
         t_fine = np.atleast_1d(np.asarray(t_fine, dtype=float))
         span = 1e-9 * max(1.0, abs(self.t[-1]))
         if t_fine.ndim != 1 or np.any(~np.isfinite(t_fine)) or np.any(t_fine < self.t[0] - span) \
@@ -93,7 +95,7 @@ class Solution:
             raise InputError("t_fine", f"expected times in [{self.t[0]}, {self.t[-1]}]")
         dt = self.T / ocp.N
         index = np.clip(np.floor((t_fine - self.t[0]) / dt + 1e-12).astype(int), 0, ocp.N - 1)
-        continuous = ocp._dynamics[0] == "ode"
+        continuous = ocp.continuous
         T = self.T
         xs = np.empty((t_fine.size, ocp.nx))
         for i, (k, t) in enumerate(zip(index, t_fine)):
@@ -103,8 +105,7 @@ class Solution:
             elif h <= 0:
                 xs[i] = self.x[k]
             else:
-                p_k = ocp._node_parameters(self.p, k)
-                xs[i] = np.asarray(ocp._step(self.x[k], self.u[k], p_k, self.t[k], h, T)[0]).ravel()
+                xs[i] = ocp.integrate(self.x[k], self.u[k], ocp.node_parameters(self.p, k), self.t[k], h, T)
         return xs, self.u[index]
 
     def value(self, expr) -> np.ndarray:
@@ -113,13 +114,11 @@ class Solution:
         Returns shape (N+1, n) for an expression of states, parameters and time,
         and (N, n) when it involves a control.
         """
-        ocp = self._ocp
-        expr = ocp._expression("expr", expr)
-        args = [ocp.x, ocp.u, ocp.p, ocp.t, ocp._T_symbol]
-        f = ca.Function("value", args, [ca.vec(expr)])
-        nodes = ocp.N if ocp.nu and ca.depends_on(expr, ocp.u) else ocp.N + 1
+        ocp = self.problem
+        f, uses_control = ocp.node_function("expr", expr)
+        nodes = ocp.N if uses_control else ocp.N + 1
         u = np.vstack([self.u, np.zeros((1, ocp.nu))])
-        rows = [np.asarray(f(self.x[k], u[k], ocp._node_parameters(self.p, k), self.t[k], self.T)).ravel()
+        rows = [np.asarray(f(self.x[k], u[k], ocp.node_parameters(self.p, k), self.t[k], self.T)).ravel()
                 for k in range(nodes)]
         return np.array(rows)
 

@@ -191,10 +191,13 @@ def test_solver_failure_raises_with_status_or_returns_unsuccessful():
     ocp.subject_to_initial(x == 0)
     ocp.subject_to_final(x == 5)  # unreachable in 1 s at |u| <= 1
     with pytest.raises(SolverError) as info:
-        ocp.solve()
+        ocp.solve(solver="ipopt")
     assert info.value.status == "Infeasible_Problem_Detected" and info.value.solver == "ipopt"
-    sol = ocp.solve(strict=False)
+    sol = ocp.solve(solver="ipopt", strict=False)
     assert not sol.success and sol.status == "Infeasible_Problem_Detected"
+    with pytest.raises(SolverError) as info:  # the default (fatrop) fails too, with its own status
+        ocp.solve()
+    assert info.value.solver == "fatrop" and info.value.status
 
 
 def test_declaration_errors_name_the_field():
@@ -249,7 +252,7 @@ def test_transcription_is_visible_and_stagewise():
     np.testing.assert_array_equal(nlp.lbw[[0, 3, 6, 9]], -0.25)
     assert nlp.g.shape[0] == 2 + 3 * 2 and all(nlp.equality)
     assert isinstance(nlp.f, ca.SX)  # expanded: SX throughout
-    with pytest.raises(InputError, match="fatrop"):
+    with pytest.raises(InputError, match="dynamics"):
         OCP(N=3, T=FreeTime(1.0)).solver("fatrop")
 
 
