@@ -1,167 +1,321 @@
-"""Benchmark: the OCP core against a plain CasADi ``Opti`` transcription of the same problem.
+"""Benchmark: the OCP core against rockit and ``casadi.Opti`` on the same problems, in one run.
 
-Problem: CasADi's Van der Pol direct-multiple-shooting example
-(``docs/examples/python/direct_multiple_shooting.py``): T = 10 s, ``N``
-intervals, 4 RK4 steps per interval, ``L = x1^2 + x2^2 + u^2`` integrated by
-the same RK4, ``|u| <= 1``, ``x1 >= -0.25``, ``x(0) = [0, 1]``, IPOPT with
-the same options (silent, ``tol 1e-8``) in all three transcriptions:
+Problems (same discretisation everywhere: multiple shooting, RK4 per interval):
 
-- ``core``: :class:`sensorplan.ocp.problem.OCP` (SX, built with nlpsol directly);
-- ``opti_expand``: ``casadi.Opti`` with ``expand=True`` (MX graph expanded to SX);
-- ``opti_mx``: the same ``Opti`` without expansion (MX virtual machine).
+- ``vdp``: CasADi's Van der Pol direct-multiple-shooting example
+  (``docs/examples/python/direct_multiple_shooting.py``): T = 10 s, 4 RK4
+  steps per interval, ``L = x1^2 + x2^2 + u^2`` integrated by the same RK4,
+  ``|u| <= 1``, ``x1 >= -0.25``, ``x(0) = [0, 1]``;
+- ``unicycle``: minimum-time second-order unicycle (2.4) from ``(0, 0, 0)`` at
+  rest to ``(10, 5, pi/2)`` at rest (the ``sensorplan solve unicycle``
+  default), ``|a| <= 5``, ``|w| <= pi/10``, ``|v| <= 2``, 2 RK4 steps per
+  interval, free ``T`` in ``[0.01, 1e4]`` from the guess 10 s, all else 0.
 
-Each is built once (build time = declaring + creating the solver, median of
-``--builds``), then the three are solved round-robin ``--repeats`` times from
-the same initial guess (solve time = wall time of the Python solve call,
-median; the MX variant only a few times at large N), so that a drifting
-machine load affects all three alike. The process CPU time of the same calls
-is reported too (``cpu``): on a loaded machine it is the steadier measure, as
-other processes' work does not enter it. Printed: a table
-and the ratios ``core / opti_expand`` and ``opti_mx / core``.
+Variants, all with the same IPOPT options (silent, ``tol 1e-8``):
 
-Run: ``python benchmarks/bench_ocp.py [--repeats R] [--builds B] [--json]`` (< 60 s).
+- ``core``: :class:`sensorplan.ocp.OCP`, bounds as variable bounds, IPOPT, SX virtual machine;
+- ``core_c``: the same with compiled evaluation (``compiled=True``; the
+  compile time is reported, and is cached on disk for later runs);
+- ``core_fatrop``, ``core_fatrop_c``: the core with fatrop (the unicycle's free
+  horizon by automatic time scaling), virtual machine / compiled;
+- ``rockit``: rockit-meco's ``Ocp`` with ``MultipleShooting(N, M, intg="rk")``, ``expand=True``;
+- ``opti``: ``casadi.Opti`` written out by hand (bounds as ``opti.bounded`` constraints), ``expand=True``.
+
+Each variant is built once (build time: declaring, transcribing, compiling,
+creating the solver; Opti's and rockit's first solve creates their nlpsol and
+counts as build), then all variants of a problem are solved round-robin
+``--repeats`` times, each solve cold from the same initial guess, so that a
+drifting machine load affects all alike. Reported per variant: the median wall
+time of the solve call and its process CPU time, iterations, cost, and for the
+core the solver's own split into function evaluations and the rest (linear
+algebra, line search: ``solver_wall_s - function_s``). Ratios: ``core / rockit``,
+``core / opti`` (the best core IPOPT variant against each), and
+``core_fatrop / core`` per evaluation mode.
+
+Run: ``python benchmarks/bench_ocp.py [--repeats R] [--sizes 50,200] [--problems vdp,unicycle] [--json]``.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import statistics
 import time
 
 import casadi as ca
 import numpy as np
 
-from sensorplan.ocp.problem import OCP
+from sensorplan.models import unicycle
+from sensorplan.ocp import OCP, FreeTime
 
-T_HORIZON, M_RK4 = 10.0, 4
 IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-8}
+CORE_IPOPT = {f"ipopt.{k}": v for k, v in IPOPT.items()}
+VDP_T, VDP_M = 10.0, 4
+UNI_M, UNI_START, UNI_GOAL = 2, (0.0, 0.0, 0.0), (10.0, 5.0, math.pi / 2)
+BOUNDS = unicycle.Bounds()
 
 
 def vdp_rhs(x, u):
     return ca.vertcat((1 - x[1] ** 2) * x[0] - x[1] + u, x[0])
 
 
-def build_core(N):
-    ocp = OCP(N=N, T=T_HORIZON)
-    x = ocp.state("x", 2)
-    u = ocp.control("u")
+def rk4(f, x, h, steps):
+    """``steps`` RK4 steps of ``(xdot, L) = f(x)``; returns the end state and the integrated ``L``."""
+    q = 0
+    for _ in range(steps):
+        k1, q1 = f(x)
+        k2, q2 = f(x + h / 2 * k1)
+        k3, q3 = f(x + h / 2 * k2)
+        k4, q4 = f(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        q = q + h / 6 * (q1 + 2 * q2 + 2 * q3 + q4)
+    return x, q
+
+
+# ---------------------------------------------------------------------- the core
+def core_vdp(N):
+    ocp = OCP(N=N, T=VDP_T)
+    x, u = ocp.state("x", 2), ocp.control("u")
     x0 = ocp.parameter("x0", 2)
-    ocp.set_ode(vdp_rhs(x, u), integrator="rk4", substeps=M_RK4)
+    ocp.set_ode(vdp_rhs(x, u), integrator="rk4", substeps=VDP_M)
     ocp.add_stage_cost(x[0] ** 2 + x[1] ** 2 + u ** 2)
     ocp.subject_to_initial(x == x0)
     ocp.set_bounds(u, -1, 1)
     ocp.set_bounds(x[0], -0.25, np.inf)
-    options = {f"ipopt.{k}": v for k, v in IPOPT.items()}
-    ocp.solver("ipopt", options)
+    return ocp, {"x0": [0.0, 1.0]}
+
+
+def core_unicycle(N):
+    ocp = OCP(N=N, T=FreeTime(guess=10.0, lb=1e-2, ub=1e4))
+    x, u = ocp.state("x", unicycle.NX), ocp.control("u", unicycle.NU)
+    ocp.set_ode(unicycle.ode_rhs(x, u), integrator="rk4", substeps=UNI_M)
+    ocp.minimize_time()
+    ocp.set_bounds(u, [-BOUNDS.a_max, -BOUNDS.w_max], [BOUNDS.a_max, BOUNDS.w_max])
+    ocp.set_bounds(x[3], -BOUNDS.v_max, BOUNDS.v_max)
+    ocp.subject_to_initial(x == [*UNI_START, 0.0])
+    ocp.subject_to_final(x[:2] == UNI_GOAL[:2])
+    ocp.subject_to_final(x[3] == 0)
+    ocp.subject_to_final(ca.sin(x[2] - UNI_GOAL[2]) == 0)
+    ocp.subject_to_final(ca.cos(x[2] - UNI_GOAL[2]) >= 0)
+    return ocp, {}
+
+
+CORE = {"vdp": core_vdp, "unicycle": core_unicycle}
+
+
+def build_core(problem, N, solver, compiled):
+    ocp, params = CORE[problem](N)
+    options = CORE_IPOPT if solver == "ipopt" else {}
+    first = ocp.solve(params=params, solver=solver, options=options, compiled=compiled)  # builds
 
     def solve():
-        sol = ocp.solve(params={"x0": [0.0, 1.0]}, options=options)
-        return sol.cost, sol.iterations
+        sol = ocp.solve(params=params, solver=solver, options=options, compiled=compiled)
+        return sol.cost, sol.iterations, {"function_s": sol.timings["function_s"],
+                                          "solver_wall_s": sol.timings["solver_wall_s"]}
 
-    return solve
+    return solve, {k: first.timings[k] for k in ("transcribe_s", "compile_s", "nlpsol_s")}
 
 
-def build_opti(N, expand):
+# ---------------------------------------------------------------------- Opti
+def opti_vdp(N):
     opti = ca.Opti()
-    X = opti.variable(2, N + 1)
-    U = opti.variable(1, N)
-    x0 = opti.parameter(2)
-    dt = T_HORIZON / N / M_RK4
+    X, U = opti.variable(2, N + 1), opti.variable(1, N)
     J = 0
     for k in range(N):
-        xk, uk, q = X[:, k], U[:, k], 0
-        for _ in range(M_RK4):
-            def f(x):
-                return vdp_rhs(x, uk), x[0] ** 2 + x[1] ** 2 + uk ** 2
-            k1, q1 = f(xk)
-            k2, q2 = f(xk + dt / 2 * k1)
-            k3, q3 = f(xk + dt / 2 * k2)
-            k4, q4 = f(xk + dt * k3)
-            xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            q = q + dt / 6 * (q1 + 2 * q2 + 2 * q3 + q4)
+        x_end, q = rk4(lambda x, u=U[:, k]: (vdp_rhs(x, u), x[0] ** 2 + x[1] ** 2 + u ** 2),
+                       X[:, k], VDP_T / N / VDP_M, VDP_M)
         J = J + q
-        opti.subject_to(X[:, k + 1] == xk)
+        opti.subject_to(X[:, k + 1] == x_end)
     opti.minimize(J)
-    opti.subject_to(X[:, 0] == x0)
+    opti.subject_to(X[:, 0] == [0.0, 1.0])
     opti.subject_to(opti.bounded(-1, U, 1))
     opti.subject_to(X[0, :] >= -0.25)
-    opti.set_value(x0, [0.0, 1.0])
-    opti.solver("ipopt", {"expand": expand, "print_time": False}, IPOPT)
+    return opti, J, [(X, 0.0), (U, 0.0)]
+
+
+def opti_unicycle(N):
+    opti = ca.Opti()
+    X, U, T = opti.variable(4, N + 1), opti.variable(2, N), opti.variable()
+    for k in range(N):
+        x_end, _ = rk4(lambda x, u=U[:, k]: (unicycle.ode_rhs(x, u), 0), X[:, k], T / N / UNI_M, UNI_M)
+        opti.subject_to(X[:, k + 1] == x_end)
+    opti.minimize(T)
+    opti.subject_to(opti.bounded(-BOUNDS.a_max, U[0, :], BOUNDS.a_max))
+    opti.subject_to(opti.bounded(-BOUNDS.w_max, U[1, :], BOUNDS.w_max))
+    opti.subject_to(opti.bounded(-BOUNDS.v_max, X[3, :], BOUNDS.v_max))
+    opti.subject_to(opti.bounded(1e-2, T, 1e4))
+    opti.subject_to(X[:, 0] == [*UNI_START, 0.0])
+    opti.subject_to(X[:2, -1] == UNI_GOAL[:2])
+    opti.subject_to(X[3, -1] == 0)
+    opti.subject_to(ca.sin(X[2, -1] - UNI_GOAL[2]) == 0)
+    opti.subject_to(ca.cos(X[2, -1] - UNI_GOAL[2]) >= 0)
+    return opti, T, [(X, 0.0), (U, 0.0), (T, 10.0)]
+
+
+OPTI = {"vdp": opti_vdp, "unicycle": opti_unicycle}
+
+
+def build_opti(problem, N):
+    opti, objective, initial = OPTI[problem](N)
+    opti.solver("ipopt", {"expand": True, "print_time": False}, IPOPT)
 
     def solve():
-        opti.set_initial(X, 0)
-        opti.set_initial(U, 0)
+        for variable, value in initial:
+            opti.set_initial(variable, value)
         sol = opti.solve()
-        return float(sol.value(J)), int(sol.stats()["iter_count"])
+        return float(sol.value(objective)), int(sol.stats()["iter_count"]), {}
 
+    start = time.perf_counter()
     solve()  # the first Opti solve creates the nlpsol: count it as build
-    return solve
+    return solve, {"nlpsol_s": time.perf_counter() - start}
 
 
-def measure(builders: dict, repeats: dict, builds: int) -> dict:
-    """Build every variant, then time their solves round-robin (load drifts hit all variants alike)."""
-    build_times, solvers = {}, {}
+# ---------------------------------------------------------------------- rockit
+def rockit_vdp(rockit, N):
+    ocp = rockit.Ocp(T=VDP_T)
+    x, u = ocp.state(2), ocp.control()
+    ocp.set_der(x, vdp_rhs(x, u))
+    ocp.add_objective(ocp.integral(x[0] ** 2 + x[1] ** 2 + u ** 2))
+    ocp.subject_to(ocp.at_t0(x) == ca.vertcat(0.0, 1.0))
+    ocp.subject_to(-1 <= (u <= 1))
+    ocp.subject_to(x[0] >= -0.25)
+    ocp.method(rockit.MultipleShooting(N=N, M=VDP_M, intg="rk"))
+    return ocp, None
+
+
+def rockit_unicycle(rockit, N):
+    ocp = rockit.Ocp(T=rockit.FreeTime(10.0))
+    x, u = ocp.state(4), ocp.control(2)
+    ocp.set_der(x, unicycle.ode_rhs(x, u))
+    ocp.add_objective(ocp.T)
+    ocp.subject_to(-BOUNDS.a_max <= (u[0] <= BOUNDS.a_max))
+    ocp.subject_to(-BOUNDS.w_max <= (u[1] <= BOUNDS.w_max))
+    ocp.subject_to(-BOUNDS.v_max <= (x[3] <= BOUNDS.v_max))
+    ocp.subject_to(ocp.at_t0(x) == ca.vertcat(*UNI_START, 0.0))
+    ocp.subject_to(ocp.at_tf(x[:2]) == ca.vertcat(*UNI_GOAL[:2]))
+    ocp.subject_to(ocp.at_tf(x[3]) == 0)
+    ocp.subject_to(ca.sin(ocp.at_tf(x[2]) - UNI_GOAL[2]) == 0)
+    ocp.subject_to(ca.cos(ocp.at_tf(x[2]) - UNI_GOAL[2]) >= 0)
+    ocp.subject_to(ocp.T >= 1e-2)
+    ocp.method(rockit.MultipleShooting(N=N, M=UNI_M, intg="rk"))
+    return ocp, ocp.T
+
+
+ROCKIT = {"vdp": rockit_vdp, "unicycle": rockit_unicycle}
+
+
+def build_rockit(problem, N):
+    import rockit  # the bench extra: pip install -e ".[bench]"
+
+    ocp, free_time = ROCKIT[problem](rockit, N)
+    ocp.solver("ipopt", {"expand": True, "print_time": False, "ipopt": IPOPT})
+
+    def solve():
+        if free_time is not None:
+            ocp.set_initial(free_time, 10.0)
+        sol = ocp.solve()
+        objective = sol.value(ocp.T) if free_time is not None else float(sol.stats["iterations"]["obj"][-1])
+        return float(objective), int(sol.stats["iter_count"]), {}
+
+    start = time.perf_counter()
+    solve()
+    return solve, {"nlpsol_s": time.perf_counter() - start}
+
+
+# ---------------------------------------------------------------------- measuring
+def variants(problem, N, include_rockit=True):
+    builders = {"core": lambda: build_core(problem, N, "ipopt", False),
+                "core_c": lambda: build_core(problem, N, "ipopt", True),
+                "core_fatrop": lambda: build_core(problem, N, "fatrop", False),
+                "core_fatrop_c": lambda: build_core(problem, N, "fatrop", True),
+                "opti": lambda: build_opti(problem, N)}
+    if include_rockit:
+        builders["rockit"] = lambda: build_rockit(problem, N)
+    return builders
+
+
+def measure(builders: dict, repeats: int) -> dict:
+    """Build every variant, then time their cold solves round-robin."""
+    solvers, build = {}, {}
     for name, builder in builders.items():
-        times = []
-        for _ in range(builds):
-            start = time.perf_counter()
-            solvers[name] = builder()
-            times.append(time.perf_counter() - start)
-        build_times[name] = statistics.median(times)
-    solve_times = {name: [] for name in builders}
-    cpu_times = {name: [] for name in builders}
+        start = time.perf_counter()
+        solvers[name], build[name] = builder()
+        build[name]["build_s"] = time.perf_counter() - start
+    wall = {name: [] for name in solvers}
+    cpu = {name: [] for name in solvers}
+    extra = {name: [] for name in solvers}
     results = {}
-    for round_ in range(max(repeats.values())):
+    for _ in range(repeats):
         for name, solve in solvers.items():
-            if round_ < repeats[name]:
-                start, start_cpu = time.perf_counter(), time.process_time()
-                results[name] = solve()
-                solve_times[name].append(time.perf_counter() - start)
-                cpu_times[name].append(time.process_time() - start_cpu)
-    return {name: (build_times[name], statistics.median(solve_times[name]), statistics.median(cpu_times[name]),
-                   results[name]) for name in builders}
+            start, start_cpu = time.perf_counter(), time.process_time()
+            cost, iterations, breakdown = solve()
+            wall[name].append(time.perf_counter() - start)
+            cpu[name].append(time.process_time() - start_cpu)
+            extra[name].append(breakdown)
+            results[name] = (cost, iterations)
+    rows = {}
+    for name in solvers:
+        row = {"variant": name, **build[name], "solve_s": statistics.median(wall[name]),
+               "solve_cpu_s": statistics.median(cpu[name]), "cost": results[name][0],
+               "iterations": results[name][1]}
+        if extra[name][0]:
+            row["function_s"] = statistics.median(e["function_s"] for e in extra[name])
+            row["solver_other_s"] = statistics.median(e["solver_wall_s"] - e["function_s"] for e in extra[name])
+        rows[name] = row
+    return rows
+
+
+def ratios(by: dict) -> dict:
+    core = min(("core", "core_c"), key=lambda name: by[name]["solve_s"])
+    out = {"best core (IPOPT)": core}
+    for other in ("rockit", "opti"):
+        if other in by:
+            out[f"solve {core}/{other}"] = by[core]["solve_s"] / by[other]["solve_s"]
+            out[f"cpu {core}/{other}"] = by[core]["solve_cpu_s"] / by[other]["solve_cpu_s"]
+    for mode in ("", "_c"):
+        out[f"solve core_fatrop{mode}/core{mode}"] = by[f"core_fatrop{mode}"]["solve_s"] / by[f"core{mode}"]["solve_s"]
+    return out
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=21)
-    parser.add_argument("--builds", type=int, default=1)
-    parser.add_argument("--sizes", default="20,200")
+    parser.add_argument("--repeats", type=int, default=11)
+    parser.add_argument("--sizes", default="50,200")
+    parser.add_argument("--problems", default="vdp,unicycle")
+    parser.add_argument("--no-rockit", action="store_true", help="leave rockit out (it is an optional extra)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    rows = []
-    for N in [int(n) for n in args.sizes.split(",")]:
-        variants = {"core": lambda: build_core(N),
-                    "opti_expand": lambda: build_opti(N, True),
-                    "opti_mx": lambda: build_opti(N, False)}
-        repeats = {"core": args.repeats, "opti_expand": args.repeats,
-                   "opti_mx": args.repeats if N <= 50 else max(3, args.repeats // 4)}
-        measured = measure(variants, repeats, args.builds)
-        costs = [m[3][0] for m in measured.values()]
-        assert max(costs) - min(costs) <= 1e-7 * abs(costs[0]), f"transcriptions disagree: {costs}"
-        for name, (build_s, solve_s, cpu_s, (cost, iters)) in measured.items():
-            rows.append({"N": N, "variant": name, "build_s": build_s, "solve_s": solve_s, "solve_cpu_s": cpu_s,
-                         "iterations": iters, "cost": cost})
-    ratios = {}
-    for N in sorted({r["N"] for r in rows}):
-        by = {r["variant"]: r for r in rows if r["N"] == N}
-        ratios[N] = {"solve core/opti_expand": by["core"]["solve_s"] / by["opti_expand"]["solve_s"],
-                     "solve opti_mx/core": by["opti_mx"]["solve_s"] / by["core"]["solve_s"],
-                     "cpu core/opti_expand": by["core"]["solve_cpu_s"] / by["opti_expand"]["solve_cpu_s"],
-                     "cpu opti_mx/core": by["opti_mx"]["solve_cpu_s"] / by["core"]["solve_cpu_s"],
-                     "build core/opti_expand": by["core"]["build_s"] / by["opti_expand"]["build_s"],
-                     "build opti_mx/core": by["opti_mx"]["build_s"] / by["core"]["build_s"]}
+    report = {"uptime": _uptime(), "runs": []}
+    for problem in args.problems.split(","):
+        for N in [int(n) for n in args.sizes.split(",")]:
+            by = measure(variants(problem, N, not args.no_rockit), args.repeats)
+            costs = [row["cost"] for row in by.values()]
+            assert max(costs) - min(costs) <= 1e-6 * abs(costs[0]), f"{problem} N={N}: variants disagree: {costs}"
+            report["runs"].append({"problem": problem, "N": N, "rows": list(by.values()), "ratios": ratios(by)})
+    report["uptime_after"] = _uptime()
     if args.json:
-        print(json.dumps({"rows": rows, "ratios": ratios}))
+        print(json.dumps(report))
         return
-    print(f"{'N':>5} {'variant':12} {'build_s':>9} {'solve_s':>9} {'cpu_s':>9} {'iter':>5} {'cost':>14}")
-    for r in rows:
-        print(f"{r['N']:5d} {r['variant']:12} {r['build_s']:9.4f} {r['solve_s']:9.4f} {r['solve_cpu_s']:9.4f} "
-              f"{r['iterations']:5d} {r['cost']:14.10f}")
-    print()
-    for N, rs in ratios.items():
-        print(f"N={N}:\n  " + "\n  ".join(f"{k} = {v:.3f}" for k, v in rs.items()))
-    print("targets at N=200: solve core/opti_expand <= 1.05, solve opti_mx/core >= 5")
+    print(f"load before: {report['uptime']}\nload after:  {report['uptime_after']}")
+    for run in report["runs"]:
+        print(f"\n{run['problem']} N={run['N']}")
+        print(f"  {'variant':14} {'build_s':>8} {'compile_s':>9} {'solve_s':>8} {'cpu_s':>8} {'iter':>5} "
+              f"{'fun_s':>7} {'other_s':>7} {'cost':>14}")
+        for r in run["rows"]:
+            print(f"  {r['variant']:14} {r['build_s']:8.3f} {r.get('compile_s', 0.0):9.2f} {r['solve_s']:8.4f} "
+                  f"{r['solve_cpu_s']:8.4f} {r['iterations']:5d} {r.get('function_s', float('nan')):7.4f} "
+                  f"{r.get('solver_other_s', float('nan')):7.4f} {r['cost']:14.10f}")
+        for key, value in run["ratios"].items():
+            print(f"  {key} = {value:.3f}" if isinstance(value, float) else f"  {key}: {value}")
+    print("\ntargets: solve core/rockit <= 0.5, core/opti <= 0.6; core_fatrop/core <= 0.67 at N=200")
+
+
+def _uptime() -> str:
+    try:
+        return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:  # pragma: no cover - not available on this platform
+        return "unknown"
 
 
 if __name__ == "__main__":

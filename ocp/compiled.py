@@ -90,6 +90,7 @@ def _build_library(generator: ca.Function, library: pathlib.Path, compiler: list
     with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build_") as folder:
         source = "nlp.c"
         code = ca.CodeGenerator(source)
+        code.add(generator.oracle())  # "nlp": the library's entry point; then the derivatives the plugin uses
         for function in generator.get_function():
             code.add(generator.get_function(function))
         code.generate(folder + os.sep)

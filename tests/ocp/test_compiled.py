@@ -1,0 +1,95 @@
+"""Compiled evaluation: the same optimum and iterations as the virtual machine, a disk cache shared
+between processes, and a one-line fallback without a C compiler."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from casadi import vertcat
+
+from sensorplan.ocp.compiled import find_compiler
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="needs a C compiler")
+
+#: CasADi's Van der Pol example on 10 intervals (one RK4 step each), as source for this process and a child.
+VDP = """
+from sensorplan.ocp import OCP
+
+
+def vdp():
+    ocp = OCP(N=10, T=10.0)
+    x, u = ocp.state("x", 2), ocp.control("u")
+    x0 = ocp.parameter("x0", 2)
+    ocp.set_ode(vertcat((1 - x[1] ** 2) * x[0] - x[1] + u, x[0]))
+    ocp.add_stage_cost(x[0] ** 2 + x[1] ** 2 + u ** 2)
+    ocp.subject_to_initial(x == x0)
+    ocp.set_bounds(u, -1, 1)
+    ocp.subject_to(x[0] >= -0.25)
+    return ocp
+"""
+#: A child process that builds the OCP, solves it twice (compiled) and prints what it saw.
+CHILD = "import json\nfrom casadi import vertcat\n" + VDP + """
+ocp = vdp()
+first = ocp.solve(params={"x0": [0, 1]}, solver="ipopt", compiled=True)
+second = ocp.solve(params={"x0": [0, 1]}, solver="ipopt", compiled=True)
+print(json.dumps({"compiled": first.compiled, "compile_s": first.timings["compile_s"],
+                  "cost": first.cost, "iterations": first.iterations, "second_compiled": second.compiled}))
+"""
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ocp_cache")
+    saved = os.environ.get("SENSORPLAN_CACHE")
+    os.environ["SENSORPLAN_CACHE"] = str(folder)
+    yield folder
+    if saved is None:
+        del os.environ["SENSORPLAN_CACHE"]
+    else:
+        os.environ["SENSORPLAN_CACHE"] = saved
+
+
+def _child(env_changes: dict):
+    env = {**os.environ, **env_changes}
+    return subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, env=env, timeout=300)
+
+
+def vdp():
+    scope = {"vertcat": vertcat}
+    exec(VDP, scope)
+    return scope["vdp"]()
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_compiled_and_virtual_machine_agree(cache, solver):
+    ocp = vdp()
+    vm = ocp.solve(params={"x0": [0, 1]}, solver=solver, compiled=False)
+    compiled = ocp.solve(params={"x0": [0, 1]}, solver=solver, compiled=True)
+    assert compiled.compiled and not vm.compiled
+    assert abs(compiled.cost - vm.cost) <= 1e-10
+    assert compiled.iterations == vm.iterations
+    assert compiled.timings["compile_s"] > 0 and vm.timings["compile_s"] == 0
+    assert compiled.timings["build_s"] == pytest.approx(sum(compiled.timings[k] for k in
+                                                            ("transcribe_s", "compile_s", "nlpsol_s")))
+
+
+def test_a_second_process_reuses_the_cached_library(cache):
+    vdp().solve(params={"x0": [0, 1]}, solver="ipopt", compiled=True)  # fills the cache (or finds it)
+    libraries = sorted(cache.glob("ocp/*.so"))
+    result = _child({})
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    assert out["compiled"] and out["second_compiled"] and out["compile_s"] == 0.0
+    assert sorted(cache.glob("ocp/*.so")) == libraries  # nothing new was compiled
+
+
+@pytest.mark.parametrize("compiler", ["/nonexistent/cc", "false"])
+def test_without_a_working_compiler_one_line_and_the_virtual_machine(tmp_path, compiler):
+    result = _child({"CC": compiler, "SENSORPLAN_CACHE": str(tmp_path)})
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    assert not out["compiled"] and not out["second_compiled"] and out["compile_s"] == 0.0
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "virtual machine" in lines[0], result.stderr
+    assert not list(tmp_path.glob("ocp/*.so"))
