@@ -32,7 +32,8 @@ algebra, line search: ``solver_wall_s - function_s``). Ratios: ``core / rockit``
 ``core / opti`` (the best core IPOPT variant against each), and
 ``core_fatrop / core`` per evaluation mode.
 
-Run: ``python benchmarks/bench_ocp.py [--repeats R] [--sizes 50,200] [--problems vdp,unicycle] [--json]``.
+Run: ``python benchmarks/bench_ocp.py [--repeats R] [--cases vdp:200,unicycle:50,unicycle:200] [--no-rockit]
+[--json]``.
 """
 from __future__ import annotations
 
@@ -281,18 +282,17 @@ def ratios(by: dict) -> dict:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=11)
-    parser.add_argument("--sizes", default="50,200")
-    parser.add_argument("--problems", default="vdp,unicycle")
+    parser.add_argument("--cases", default="vdp:200,unicycle:50,unicycle:200", help="problem:N, comma-separated")
     parser.add_argument("--no-rockit", action="store_true", help="leave rockit out (it is an optional extra)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     report = {"uptime": _uptime(), "runs": []}
-    for problem in args.problems.split(","):
-        for N in [int(n) for n in args.sizes.split(",")]:
-            by = measure(variants(problem, N, not args.no_rockit), args.repeats)
-            costs = [row["cost"] for row in by.values()]
-            assert max(costs) - min(costs) <= 1e-6 * abs(costs[0]), f"{problem} N={N}: variants disagree: {costs}"
-            report["runs"].append({"problem": problem, "N": N, "rows": list(by.values()), "ratios": ratios(by)})
+    for case in args.cases.split(","):
+        problem, N = case.split(":")
+        by = measure(variants(problem, int(N), not args.no_rockit), args.repeats)
+        costs = [row["cost"] for row in by.values()]
+        assert max(costs) - min(costs) <= 1e-6 * abs(costs[0]), f"{case}: variants disagree: {costs}"
+        report["runs"].append({"problem": problem, "N": int(N), "rows": list(by.values()), "ratios": ratios(by)})
     report["uptime_after"] = _uptime()
     if args.json:
         print(json.dumps(report))

@@ -1,5 +1,6 @@
-"""The OCP benchmark runs and its three transcriptions agree (no timing is asserted)."""
+"""The OCP benchmark runs and its transcriptions agree (no timing is asserted)."""
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -7,14 +8,16 @@ import sys
 SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "benchmarks" / "bench_ocp.py"
 
 
-def test_benchmark_runs_and_transcriptions_agree():
-    result = subprocess.run([sys.executable, str(SCRIPT), "--sizes", "10", "--repeats", "1", "--json"],
-                            capture_output=True, text=True, timeout=120)
+def test_benchmark_runs_and_transcriptions_agree(tmp_path):
+    # rockit is an optional extra (the bench extra): left out here; compiled artefacts go to a private cache
+    result = subprocess.run([sys.executable, str(SCRIPT), "--cases", "vdp:6", "--repeats", "1", "--no-rockit",
+                             "--json"], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "SENSORPLAN_CACHE": str(tmp_path)})
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
-    rows = out["rows"]
-    assert {r["variant"] for r in rows} == {"core", "opti_expand", "opti_mx"}
-    costs = [r["cost"] for r in rows]
+    (run,) = out["runs"]
+    assert {r["variant"] for r in run["rows"]} == {"core", "core_c", "core_fatrop", "core_fatrop_c", "opti"}
+    costs = [r["cost"] for r in run["rows"]]
     assert max(costs) - min(costs) <= 1e-7 * costs[0]
-    assert len({r["iterations"] for r in rows}) == 1
-    assert set(out["ratios"]["10"]) >= {"solve core/opti_expand", "solve opti_mx/core"}
+    assert len({r["iterations"] for r in run["rows"] if "fatrop" not in r["variant"]}) == 1  # the IPOPT ones
+    assert "solve core/opti" in run["ratios"] or "solve core_c/opti" in run["ratios"]

@@ -1,0 +1,159 @@
+"""Solver choice, fatrop on a free horizon by time scaling, receding-horizon warm starts, atomic declarations,
+setup timings, and variable bounds against the same bounds written as constraints."""
+import importlib.util
+import pathlib
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from sensorplan.models import unicycle
+from sensorplan.models.errors import InputError
+from sensorplan.ocp import OCP, FreeTime
+from sensorplan.ocp.unicycle import straight_line_guess
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def double_integrator(N=40):
+    ocp = OCP(N=N, T=FreeTime(guess=1.0, lb=0.1, ub=10))
+    p, v = ocp.state("p"), ocp.state("v")
+    a = ocp.control("a")
+    ocp.set_ode(ca.vertcat(v, a))
+    ocp.minimize_time()
+    ocp.set_bounds(a, -1, 1)
+    ocp.subject_to_initial(ca.vertcat(p, v) == [0, 0])
+    ocp.subject_to_final(ca.vertcat(p, v) == [1, 0])
+    ocp.subject_to(v * ocp.T <= 10)  # a path constraint that uses the horizon: one T per node in fatrop's form
+    return ocp
+
+
+def test_fatrop_solves_a_free_horizon_by_time_scaling():
+    ocp = double_integrator()
+    sol = ocp.solve(solver="fatrop")
+    assert sol.solver == "fatrop" and sol.time_state and sol.success
+    assert abs(sol.T - 2.0) < 1e-6  # bang-bang, switch at the midpoint (exact for an even N)
+    nlp = ocp.transcribe(time_state=True)
+    assert nlp.ns == 3 and nlp.w.shape[0] == 41 * 3 + 40  # [p, v, T] at every node, no global T
+    np.testing.assert_allclose(nlp.unpack(sol.w)[0], sol.x)
+    ipopt = ocp.solve(solver="ipopt")
+    assert not ipopt.time_state and abs(ipopt.T - sol.T) < 1e-6
+    np.testing.assert_allclose(ipopt.x, sol.x, atol=1e-5)
+    # a solution of one form starts the other
+    assert ocp.solve(solver="ipopt", guess=sol).success and ocp.solve(solver="fatrop", guess=ipopt).success
+
+
+def test_auto_picks_fatrop_unless_the_options_or_the_problem_say_otherwise():
+    ocp = double_integrator(N=8)
+    assert ocp.choose_solver() == "fatrop"
+    assert ocp.choose_solver("auto", {"ipopt.tol": 1e-9}) == "ipopt"
+    assert ocp.solve().solver == "fatrop"
+    mixed = OCP(N=3, T=3.0)
+    x, k = mixed.state("x"), mixed.control("k", discrete=True)
+    mixed.set_discrete(x + k)
+    assert mixed.choose_solver() == "bonmin"
+    with pytest.raises(InputError, match="solver"):
+        ocp.choose_solver("snopt")
+
+
+def test_shifting_moves_every_node_one_interval_earlier():
+    ocp = double_integrator(N=4)
+    for time_state in (False, True):
+        nlp = ocp.transcribe(time_state=time_state)
+        x = np.arange(10.0).reshape(5, 2)
+        u = 100 + np.arange(4.0).reshape(4, 1)
+        w = nlp.shift_primal(nlp.pack(x, u, 3.0))
+        x_s, u_s, T = nlp.unpack(w)
+        np.testing.assert_array_equal(x_s, np.vstack([x[1:], x[-1:]]))
+        np.testing.assert_array_equal(u_s, np.vstack([u[1:], u[-1:]]))
+        assert T == 3.0
+        lam = np.arange(nlp.lbg.size, dtype=float)
+        shifted = nlp.shift_constraint_multipliers(lam)
+        gap0, gap1 = nlp.rows[0]["gap"], nlp.rows[1]["gap"]
+        np.testing.assert_array_equal(shifted[slice(*gap0)], lam[slice(*gap1)])
+        initial, final = nlp.rows[0]["initial"], nlp.rows[-1]["final"]
+        np.testing.assert_array_equal(shifted[slice(*initial)], lam[slice(*initial)])
+        np.testing.assert_array_equal(shifted[slice(*final)], lam[slice(*final)])
+
+
+def test_receding_horizon_warm_starts_take_three_times_fewer_iterations():
+    spec = importlib.util.spec_from_file_location("rh", ROOT / "examples" / "receding_horizon_unicycle.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    result = example.run(steps=8)  # the example asserts that warm and cold optima agree
+    assert sum(result["cold"]) >= 3 * sum(result["warm"]), result
+    with pytest.raises(InputError, match="warm"):
+        example.tracking_ocp().solve(params={"x0": np.zeros(4)}, warm="previous")
+
+
+def test_rejected_declarations_change_nothing():
+    ocp = OCP(N=5, T=1.0)
+    x = ocp.state("x", 2)
+    p = ocp.parameter("p")
+    with pytest.raises(InputError, match="parameter"):
+        ocp.set_bounds(ca.vertcat(x[0], p), -1, 1)  # x[0] is fine, p is not: nothing may be bounded
+    np.testing.assert_array_equal(ocp._stacked_bounds("state")[0], [-np.inf, -np.inf])
+    with pytest.raises(InputError, match="bounds lb"):
+        ocp.set_bounds(x, "a", 1)
+    with pytest.raises(InputError, match="final constraint lb"):
+        ocp.subject_to_final(ocp.bounded("low", x[0], 1))
+    with pytest.raises(InputError, match="comparison"):
+        ocp.subject_to_final(ocp.bounded(0, x[0] <= 1, 1))
+    with pytest.raises(InputError, match="final constraint"):  # the second row is bad: the first is not kept
+        ocp.subject_to_final(ca.vertcat(x[0] == 1, ca.SX.sym("z") == 0))
+    assert ocp._final.g == []
+
+
+def test_timings_cover_declaration_transcription_compilation_and_solve():
+    sol = double_integrator(N=8).solve(solver="ipopt")
+    keys = ("declare_s", "transcribe_s", "compile_s", "nlpsol_s", "build_s", "solve_s", "solver_wall_s",
+            "function_s")
+    assert all(k in sol.timings and sol.timings[k] >= 0 for k in keys)
+    assert sol.timings["declare_s"] > 0 and sol.timings["transcribe_s"] > 0 and sol.timings["compile_s"] == 0
+    assert sol.timings["build_s"] == pytest.approx(sol.timings["transcribe_s"] + sol.timings["nlpsol_s"])
+
+
+def test_verbose_prints_the_solver_log(capfd):
+    double_integrator(N=4).solve(solver="ipopt", verbose=True)
+    out, _ = capfd.readouterr()
+    assert "EXIT: Optimal Solution Found" in out
+
+
+def _unicycle(N, bounds_as_bounds):
+    ocp = OCP(N=N, T=FreeTime(guess=10.0, lb=1e-2, ub=1e4))
+    x, u = ocp.state("x", 4), ocp.control("u", 2)
+    goal = ocp.parameter("goal", 3)
+    ocp.set_ode(unicycle.ode_rhs(x, u), integrator="rk4", substeps=2)
+    ocp.minimize_time()
+    b = unicycle.Bounds()
+    lower, upper = [-b.a_max, -b.w_max], [b.a_max, b.w_max]
+    if bounds_as_bounds:
+        ocp.set_bounds(u, lower, upper)
+        ocp.set_bounds(x[3], -b.v_max, b.v_max)
+    else:
+        ocp.subject_to(ocp.bounded(lower, u, upper))
+        ocp.subject_to(ocp.bounded(-b.v_max, x[3], b.v_max))
+    ocp.subject_to_initial(x == 0)
+    ocp.subject_to_final(x[:2] == goal[:2])
+    ocp.subject_to_final(x[3] == 0)
+    ocp.subject_to_final(ca.sin(x[2] - goal[2]) == 0)
+    ocp.subject_to_final(ca.cos(x[2] - goal[2]) >= 0)
+    return ocp
+
+
+def test_variable_bounds_cost_no_more_iterations_than_the_same_bounds_as_constraints():
+    # declared: over 8 seeded goals at N=50, from the straight-line guess, the total IPOPT iterations with
+    # set_bounds are at most 1.05x those with subject_to(bounded(...)), with as many successes. (From the
+    # all-zero guess the two forms take different, long paths through this nonconvex NLP, either one the
+    # longer depending on the goal: that is sensitivity to a poor start, not a cost of variable bounds.)
+    goals = np.random.default_rng(3).uniform([-10, -10, -np.pi], [10, 10, np.pi], size=(8, 3))
+    as_bounds, as_constraints = _unicycle(50, True), _unicycle(50, False)
+    iterations, successes = {True: 0, False: 0}, {True: 0, False: 0}
+    for goal in goals:
+        guess = straight_line_guess([0, 0, 0], goal, 50)
+        for form, ocp in ((True, as_bounds), (False, as_constraints)):
+            sol = ocp.solve(params={"goal": goal}, guess=guess, solver="ipopt", strict=False)
+            iterations[form] += sol.iterations
+            successes[form] += sol.success
+    assert iterations[True] <= 1.05 * iterations[False], iterations
+    assert successes[True] >= successes[False], successes
