@@ -6,6 +6,9 @@ reference OCPs built with it.
   stage/terminal cost, minimum time, path and boundary constraints, bounds;
   IPOPT, fatrop, sqpmethod, bonmin). Its module docstring is the API reference.
 - :mod:`sensorplan.ocp.solution`: :class:`~sensorplan.ocp.solution.Solution`.
+- :mod:`sensorplan.ocp.nlp`: the transcribed :class:`~sensorplan.ocp.nlp.NLP`
+  and its stage-wise layout (pack, unpack, shift for warm starts).
+- :mod:`sensorplan.ocp.compiled`: generated, compiled NLP functions, cached on disk.
 - :mod:`sensorplan.ocp.unicycle`: minimum-time second-order unicycle (2.4)
   with obstacles (``sensorplan solve unicycle``).
 

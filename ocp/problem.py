@@ -10,7 +10,7 @@ in CasADi's own ``direct_multiple_shooting.py``; :meth:`OCP.solver` returns the
 
 Quick reference::
 
-    from sensorplan.ocp.problem import OCP, FreeTime
+    from sensorplan.ocp import OCP, FreeTime
 
     ocp = OCP(N=50, T=20.0)                   # or T=FreeTime(guess=10.0, lb=0.1, ub=100.0)
     x = ocp.state("x", 4)                     # states, controls, parameters are SX symbols
@@ -28,8 +28,11 @@ Quick reference::
     ocp.subject_to_final(x[:2] == [10, 0])    # ... and at t0 + T
     ocp.set_bounds(u, -1, 1)                  # box bounds on the decision variables (all nodes)
     sol = ocp.solve(params={"x0": [0, 1, 0, 0], "r": r_traj}, guess={"x": ..., "u": ..., "T": 5.0},
-                    solver="ipopt", options={"ipopt.tol": 1e-10})   # or "fatrop" (fixed T),
+                    solver="ipopt", options={"ipopt.tol": 1e-10})   # default "auto" (fatrop; see
+                                              # choose_solver), "fatrop" (a free T by time scaling),
                                               # "sqpmethod" (qrqp), "bonmin" (discrete controls)
+    sol = ocp.solve(params=..., warm=sol)     # receding horizon: shifted primal and dual start
+    sol = ocp.solve(params=..., compiled=True)   # generated, compiled C code (cached on disk)
     sol.t (N+1,), sol.x (N+1, nx), sol.u (N, nu), sol.T, sol.cost, sol.status, sol.success,
     sol.iterations, sol.timings, sol.sample(t_fine), sol.value(expr)
 
@@ -52,8 +55,8 @@ Conventions
   whose NLP is an MX graph around the CVODES integrator.
 * Solver output is silenced by default (``ipopt.print_level 0``,
   ``ipopt.sb yes``, ``print_time False``; bonmin, which ignores its log
-  levels, has its stdout discarded while it runs unless ``verbose=True``);
-  pass ``options`` to change that.
+  levels, has its stdout discarded while it runs); ``verbose=True`` drops
+  these defaults, ``options`` override single ones.
 * Failure: :meth:`OCP.solve` raises :class:`~sensorplan.models.errors.SolverError`
   carrying the solver's status; with ``strict=False`` it returns the
   :class:`Solution` with ``success False`` instead (iterates as the solver
