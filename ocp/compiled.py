@@ -9,14 +9,16 @@ that the same problem built again (in this or any other process) loads it
 without compiling. Several processes may compile the same problem at once:
 each writes a private file and renames it into place atomically.
 
-The cache directory is ``$SENSORPLAN_CACHE`` (default ``~/.cache/sensorplan``),
+Compilation is the default of ``OCP.solve`` (``compiled=None``) unless the
+environment sets ``SENSORPLAN_COMPILED=0``. The cache directory is ``$SENSORPLAN_CACHE`` (default ``~/.cache/sensorplan``),
 its ``ocp/`` subfolder. The compiler is ``$CC`` (default ``cc``, then ``gcc``,
 ``clang``), called as ``CC -O1 -fPIC -shared``; with none found the caller
 falls back to CasADi's virtual machine (one line on stderr, once per process).
 
 The multiple-shooting NLP is generated in its mapped form (one stage function
-and its derivatives, looped over the horizon), which keeps the C code and the
-compile time small.
+and its derivatives, looped over the horizon, on a graph of a constant number
+of nodes), which keeps the C code and the compile time small (Van der Pol at
+N = 200: 0.5 MB of C, about 1.2 s of compiler CPU time).
 """
 from __future__ import annotations
 
@@ -34,6 +36,12 @@ import casadi as ca
 
 FLAGS = ("-O1", "-fPIC", "-shared")
 _warned = set()
+
+
+def compiled_by_default() -> bool:
+    """Whether :meth:`~sensorplan.ocp.problem.OCP.solve` compiles when not told: yes, unless the
+    environment sets ``SENSORPLAN_COMPILED=0`` (the test suite does, to stay fast)."""
+    return os.environ.get("SENSORPLAN_COMPILED", "1").strip() not in ("0", "false", "no", "off")
 
 
 def cache_dir() -> pathlib.Path:

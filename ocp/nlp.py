@@ -15,15 +15,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Row groups of one node in the constraint vector, in order.
-ROW_GROUPS = ("gap", "initial", "path_x", "path_u", "final")
+#: Row groups of a node in the constraint vector, in order, with the nodes ``k`` (of ``0..N``) that have them.
+NODE_GROUPS = (("gap", lambda N: range(N)), ("initial", lambda N: (0,)), ("path_x", lambda N: range(N + 1)),
+               ("path_u", lambda N: range(N)), ("final", lambda N: (N,)))
 
 
 @dataclass(frozen=True)
 class NLP:
     """The transcribed NLP, CasADi-example style: ``min f(w, p)  s.t.  lbw <= w <= ubw, lbg <= g(w, p) <= ubg``.
 
-    ``rows[k]`` maps the row groups of node ``k`` (:data:`ROW_GROUPS`) to
+    ``rows[k]`` maps the row groups of node ``k`` (:data:`NODE_GROUPS`) to
     ``(start, stop)`` in ``g``; ``stage_ng[k]`` counts the rows of node ``k``
     other than its gap (fatrop's stage structure).
     """

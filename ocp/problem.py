@@ -82,8 +82,8 @@ import numpy as np
 from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.integrators import rk4
 from sensorplan.models.validation import positive_int
-from sensorplan.ocp.compiled import compiled_nlpsol
-from sensorplan.ocp.nlp import NLP
+from sensorplan.ocp.compiled import compiled_by_default, compiled_nlpsol
+from sensorplan.ocp.nlp import NLP, NODE_GROUPS
 from sensorplan.ocp.solution import Solution
 
 INTEGRATORS = ("rk4", "cvodes")
@@ -95,8 +95,6 @@ AUTO_STRUCTURED = "fatrop"
 #: IPOPT options of a receding-horizon warm start (``solve(warm=...)``): start from the given duals.
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                 "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4}
-#: Default of ``compiled``: generate and compile the NLP's functions (cached on disk) when a C compiler exists.
-COMPILED_DEFAULT = False
 
 
 @dataclass(frozen=True)
@@ -576,9 +574,52 @@ class OCP:
         return self._transcriptions[key][0]
 
     def _transcribe(self, time_state: bool, mapped: bool) -> NLP:
+        layout = self._layout(time_state)
+        w, P, f, g = (self._mapped_graph if mapped else self._node_graph)(time_state)
+        return NLP(w=w, p=P, f=f, g=g, **layout, nx=self.nx, nu=self.nu, N=self.N, free_time=self.free_time,
+                   time_state=time_state)
+
+    def _layout(self, time_state: bool) -> dict:
+        """Bounds, integrality and the stage-wise row groups of the NLP (see :mod:`sensorplan.ocp.nlp`)."""
+        functions = self._functions()
+        N, ns = self.N, self.nx + int(time_state)
+        x_lb, x_ub = self._stacked_bounds("state")
+        u_lb, u_ub = self._stacked_bounds("control")
+        if time_state:
+            x_lb, x_ub = np.append(x_lb, self._free_time.lb), np.append(x_ub, self._free_time.ub)
+        lbw, ubw = [x_lb, u_lb] * N + [x_lb], [x_ub, u_ub] * N + [x_ub]
+        u_discrete = [d for v in self._of("control") for d in [v.discrete] * v.symbol.numel()]
+        discrete = ([False] * ns + u_discrete) * N + [False] * ns
+        if self.free_time and not time_state:
+            lbw.append([self._free_time.lb])
+            ubw.append([self._free_time.ub])
+            discrete.append(False)
+        gap = (np.zeros(ns), np.zeros(ns))
+        lbg, ubg, rows, start = [], [], [], 0
+        for k in range(N + 1):
+            node = {}
+            for group, nodes in NODE_GROUPS:
+                if k in nodes(N):
+                    lb, ub = gap if group == "gap" else functions[group][1:]
+                    if len(lb):
+                        node[group] = (start, start + len(lb))
+                        start += len(lb)
+                        lbg.append(lb)
+                        ubg.append(ub)
+            rows.append(node)
+        lbg = np.concatenate(lbg) if lbg else np.zeros(0)
+        ubg = np.concatenate(ubg) if ubg else np.zeros(0)
+        return {"lbw": np.concatenate([np.asarray(b, dtype=float) for b in lbw]),
+                "ubw": np.concatenate([np.asarray(b, dtype=float) for b in ubw]),
+                "lbg": lbg, "ubg": ubg, "discrete": discrete, "equality": [bool(e) for e in lbg == ubg],
+                "rows": rows,
+                "stage_ng": [sum(b - a for group, (a, b) in node.items() if group != "gap") for node in rows]}
+
+    def _node_graph(self, time_state: bool):
+        """``(w, P, f, g)`` with every node function called once per node (SX; MX around CVODES)."""
         functions = self._functions()
         cvodes = self._dynamics[0] == "ode" and self._dynamics[2] == "cvodes"
-        symbolic = ca.MX if cvodes or mapped else ca.SX
+        symbolic = ca.MX if cvodes else ca.SX
         N, nx, nu = self.N, self.nx, self.nu
         ns = nx + int(time_state)
         S = [symbolic.sym(f"X_{k}", ns) for k in range(N + 1)]
@@ -592,61 +633,81 @@ class OCP:
             T_node = [symbolic.sym("T") if self.free_time else self._T_value] * (N + 1)
         t_node = [self.t0 + k * T_node[k] / N for k in range(N + 1)]
         u_none = symbolic(nu, 1)
-        at_nodes = _mapped if mapped else _per_node
-        x_end, q = at_nodes(functions["step"], [X[:N], U, P_node[:N], t_node[:N], [T / N for T in T_node[:N]],
-                                                T_node[:N]])
-        path_x = at_nodes(functions["path_x"][0], [X, U + [u_none], P_node, t_node, T_node])[0]
-        path_u = at_nodes(functions["path_u"][0], [X[:N], U, P_node[:N], t_node[:N], T_node[:N]])[0]
-        boundary = {"initial": (X[0], U[0], P_node[0], t_node[0], T_node[0]),
-                    "final": (X[N], u_none, P_node[N], t_node[N], T_node[N])}
-
-        g, lbg, ubg, rows = [], [], [], []
-
-        def add(node_rows, group, expr, lb, ub):
-            if expr.numel():
-                start = sum(e.numel() for e in g)
-                node_rows[group] = (start, start + expr.numel())
-                g.append(expr)
-                lbg.append(lb)
-                ubg.append(ub)
-
+        U_node = U + [u_none]
+        g = []
+        cost = functions["terminal"](X[N], u_none, P_node[N], t_node[N], T_node[N])
         for k in range(N + 1):
-            node = {}
-            if k < N:  # fatrop wants the gap as s_{k+1} - F(s_k, u_k)
-                s_next = ca.vertcat(x_end[k], T_node[k]) if time_state else x_end[k]
-                add(node, "gap", S[k + 1] - s_next, np.zeros(ns), np.zeros(ns))
-            for group, values, nodes in (("initial", None, (0,)), ("path_x", path_x, range(N + 1)),
-                                         ("path_u", path_u, range(N)), ("final", None, (N,))):
-                if k in nodes:
-                    f, lb, ub = functions[group]
-                    add(node, group, f(*boundary[group]) if values is None else values[k], lb, ub)
-            rows.append(node)
-        cost = sum(q[1:], q[0]) + functions["terminal"](*boundary["final"])
-        x_lb, x_ub = self._stacked_bounds("state")
-        u_lb, u_ub = self._stacked_bounds("control")
-        if time_state:
-            x_lb = np.append(x_lb, self._free_time.lb)
-            x_ub = np.append(x_ub, self._free_time.ub)
-        u_discrete = [d for v in self._of("control") for d in [v.discrete] * v.symbol.numel()]
+            args = (X[k], U_node[k], P_node[k], t_node[k], T_node[k])
+            for group, nodes in NODE_GROUPS:
+                if k not in nodes(N):
+                    continue
+                if group == "gap":  # fatrop wants the gap as s_{k+1} - F(s_k, u_k)
+                    x_end, q = functions["step"](X[k], U[k], P_node[k], t_node[k], T_node[k] / N, T_node[k])
+                    cost = cost + q
+                    g.append(S[k + 1] - (ca.vertcat(x_end, T_node[k]) if time_state else x_end))
+                else:
+                    g.append(functions[group][0](*args))
         w = [e for k in range(N) for e in (S[k], U[k])] + [S[N]]
-        lbw, ubw = [x_lb, u_lb] * N + [x_lb], [x_ub, u_ub] * N + [x_ub]
-        discrete = ([False] * ns + u_discrete) * N + [False] * ns
         if self.free_time:
             cost = cost + self._time_weight * T_node[0]
             if not time_state:
                 w.append(T_node[0])
-                lbw.append([self._free_time.lb])
-                ubw.append([self._free_time.ub])
-                discrete.append(False)
-        lbg_all = np.concatenate(lbg) if lbg else np.zeros(0)
-        ubg_all = np.concatenate(ubg) if ubg else np.zeros(0)
-        stage_ng = [sum(b - a for group, (a, b) in node.items() if group != "gap") for node in rows]
-        return NLP(w=ca.vertcat(*w), p=P, f=cost, g=ca.vertcat(*g) if g else symbolic(0, 1),
-                   lbw=np.concatenate([np.asarray(b, dtype=float) for b in lbw]),
-                   ubw=np.concatenate([np.asarray(b, dtype=float) for b in ubw]),
-                   lbg=lbg_all, ubg=ubg_all, discrete=discrete, equality=[bool(e) for e in lbg_all == ubg_all],
-                   stage_ng=stage_ng, rows=rows, nx=nx, nu=nu, N=N, free_time=self.free_time,
-                   time_state=time_state)
+        return ca.vertcat(*w), P, cost, ca.vertcat(*g)
+
+    def _mapped_graph(self, time_state: bool):
+        """``(w, P, f, g)`` as an MX graph of a constant number of nodes: each node function mapped over the
+        horizon on matrices of the nodes' values (compact generated code)."""
+        functions = self._functions()
+        N, nx, nu = self.N, self.nx, self.nu
+        ns = nx + int(time_state)
+        w = ca.MX.sym("w", N * (ns + nu) + ns + int(self.free_time and not time_state))
+        stages = ca.reshape(w[:N * (ns + nu)], ns + nu, N)
+        S = ca.horzcat(stages[:ns, :], w[N * (ns + nu):N * (ns + nu) + ns])  # (ns, N+1)
+        U, X = stages[ns:, :], S[:nx, :]
+        P = ca.MX.sym("P", self._n_parameters())
+        P_nodes = self._parameter_matrix(P)  # (np, N+1)
+        if time_state:
+            T_nodes = S[nx, :]
+        else:
+            T_nodes = ca.repmat(w[-1] if self.free_time else ca.MX(self._T_value), 1, N + 1)
+        t_nodes = self.t0 + ca.DM(np.arange(N + 1)).T * T_nodes / N
+        U_nodes = ca.horzcat(U, ca.MX(nu, 1))
+        first = slice(0, N)
+        x_end, q = functions["step"].map(N)(X[:, first], U, P_nodes[:, first], t_nodes[:, first],
+                                            T_nodes[:, first] / N, T_nodes[:, first])
+        gaps = S[:, 1:] - (ca.vertcat(x_end, T_nodes[:, first]) if time_state else x_end)
+        path_x = functions["path_x"][0].map(N + 1)(X, U_nodes, P_nodes, t_nodes, T_nodes)
+        path_u = functions["path_u"][0].map(N)(X[:, first], U, P_nodes[:, first], t_nodes[:, first],
+                                               T_nodes[:, first])
+        node = {k: (X[:, k], U_nodes[:, k], P_nodes[:, k], t_nodes[:, k], T_nodes[:, k]) for k in (0, N)}
+        initial = functions["initial"][0](*node[0])
+        final = functions["final"][0](*node[N])
+        middle = ca.vec(ca.vertcat(gaps[:, 1:N], path_x[:, 1:N], path_u[:, 1:N]))
+        g = ca.vertcat(gaps[:, 0], initial, path_x[:, 0], path_u[:, 0], middle, path_x[:, N], final)
+        cost = ca.sum2(q) + functions["terminal"](*node[N])
+        if self.free_time:
+            cost = cost + self._time_weight * T_nodes[0, 0]
+        return w, P, cost, g
+
+    def _parameter_matrix(self, P) -> ca.MX:
+        """The parameters seen at every node as columns (np, N+1) of the NLP vector ``P`` (see :meth:`node_parameters`)."""
+        variables = self._of("parameter")
+        n_global = sum(v.symbol.numel() for v in variables if not v.per_interval)
+        n_stage = sum(v.symbol.numel() for v in variables if v.per_interval)
+        if not variables:
+            return ca.MX(0, self.N + 1)
+        stage = ca.reshape(P[n_global:], n_stage, self.N)
+        nodes = ca.vertcat(ca.repmat(P[:n_global], 1, self.N + 1), ca.horzcat(stage, stage[:, -1]))
+        order, g, st = [], 0, n_global
+        for v in variables:
+            n = v.symbol.numel()
+            if v.per_interval:
+                order += range(st, st + n)
+                st += n
+            else:
+                order += range(g, g + n)
+                g += n
+        return nodes[order, :]
 
     # ------------------------------------------------------------------ solving
     def choose_solver(self, solver: str = "auto", options: dict | None = None) -> str:
@@ -679,7 +740,7 @@ class OCP:
         if options is not None and not isinstance(options, dict):
             raise InputError("options", f"expected a dict of nlpsol options, got {type(options).__name__}")
         solver = self.choose_solver(solver, options)
-        compiled = COMPILED_DEFAULT if compiled is None else bool(compiled)
+        compiled = compiled_by_default() if compiled is None else bool(compiled)
         key = (solver, repr(sorted((options or {}).items())), compiled, bool(verbose))
         if key in self._solvers:
             return self._solvers[key]
@@ -747,7 +808,8 @@ class OCP:
             overridable through ``options``). Excludes ``guess``.
         compiled : bool | None
             Evaluate the NLP's functions from generated, compiled C code (cached
-            on disk, see :mod:`sensorplan.ocp.compiled`); None: :data:`COMPILED_DEFAULT`.
+            on disk, see :mod:`sensorplan.ocp.compiled`); None: :func:`compiled_by_default`
+            (yes, unless ``SENSORPLAN_COMPILED=0``; CVODES dynamics are never compiled).
         """
         if warm is not None:
             if guess is not None:
@@ -875,23 +937,6 @@ def _multipliers(guess, nlp: NLP) -> dict:
             and guess.time_state == nlp.time_state:
         return {"lam_x0": guess.lam_x, "lam_g0": guess.lam_g}
     return {}
-
-
-def _per_node(function: ca.Function, columns: list) -> list:
-    """Outputs of ``function`` at every node: ``outputs[i][k]`` from the arguments ``columns[j][k]``."""
-    calls = [function(*args) for args in zip(*columns)]
-    calls = [call if isinstance(call, (list, tuple)) else [call] for call in calls]
-    return [list(outputs) for outputs in zip(*calls)]
-
-
-def _mapped(function: ca.Function, columns: list) -> list:
-    """:func:`_per_node` with one ``function.map`` over the nodes (a single call in the MX graph)."""
-    n = len(columns[0])
-    if all(function.numel_out(i) == 0 for i in range(function.n_out())):
-        return [[ca.MX(function.size1_out(i), 1) for _ in range(n)] for i in range(function.n_out())]
-    outputs = function.map(n)(*[ca.horzcat(*column) for column in columns])
-    outputs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
-    return [ca.horzsplit(output) for output in outputs]
 
 
 def _problem(nlp: NLP) -> dict:
