@@ -48,6 +48,7 @@ import casadi as ca
 import numpy as np
 
 from sensorplan.models import unicycle
+from sensorplan.models.integrators import rk4
 from sensorplan.ocp import OCP, FreeTime
 
 IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-8}
@@ -59,19 +60,6 @@ BOUNDS = unicycle.Bounds()
 
 def vdp_rhs(x, u):
     return ca.vertcat((1 - x[1] ** 2) * x[0] - x[1] + u, x[0])
-
-
-def rk4(f, x, h, steps):
-    """``steps`` RK4 steps of ``(xdot, L) = f(x)``; returns the end state and the integrated ``L``."""
-    q = 0
-    for _ in range(steps):
-        k1, q1 = f(x)
-        k2, q2 = f(x + h / 2 * k1)
-        k3, q3 = f(x + h / 2 * k2)
-        k4, q4 = f(x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        q = q + h / 6 * (q1 + 2 * q2 + 2 * q3 + q4)
-    return x, q
 
 
 # ---------------------------------------------------------------------- the core
@@ -124,8 +112,8 @@ def opti_vdp(N):
     X, U = opti.variable(2, N + 1), opti.variable(1, N)
     J = 0
     for k in range(N):
-        x_end, q = rk4(lambda x, u=U[:, k]: (vdp_rhs(x, u), x[0] ** 2 + x[1] ** 2 + u ** 2),
-                       X[:, k], VDP_T / N / VDP_M, VDP_M)
+        x_end, q = rk4(lambda x, _t, u=U[:, k]: (vdp_rhs(x, u), x[0] ** 2 + x[1] ** 2 + u ** 2),
+                       X[:, k], VDP_T / N, VDP_M)
         J = J + q
         opti.subject_to(X[:, k + 1] == x_end)
     opti.minimize(J)
@@ -139,7 +127,7 @@ def opti_unicycle(N):
     opti = ca.Opti()
     X, U, T = opti.variable(4, N + 1), opti.variable(2, N), opti.variable()
     for k in range(N):
-        x_end, _ = rk4(lambda x, u=U[:, k]: (unicycle.ode_rhs(x, u), 0), X[:, k], T / N / UNI_M, UNI_M)
+        x_end, _ = rk4(lambda x, _t, u=U[:, k]: (unicycle.ode_rhs(x, u), 0), X[:, k], T / N, UNI_M)
         opti.subject_to(X[:, k + 1] == x_end)
     opti.minimize(T)
     opti.subject_to(opti.bounded(-BOUNDS.a_max, U[0, :], BOUNDS.a_max))

@@ -90,6 +90,8 @@ INTEGRATORS = ("rk4", "cvodes")
 _WORDS = {"state": "the states", "control": "the controls", "parameter": "the parameters",
           "t": "the time t", "T": "the horizon T"}
 SOLVERS = ("ipopt", "fatrop", "sqpmethod", "bonmin")
+#: Solvers that can evaluate the NLP from a compiled library (bonmin asks CasADi for derivatives of its own).
+COMPILABLE = ("ipopt", "fatrop", "sqpmethod")
 #: The solver ``solver="auto"`` picks for a continuous-variable multiple-shooting NLP (stage structure).
 AUTO_STRUCTURED = "fatrop"
 #: IPOPT options of a receding-horizon warm start (``solve(warm=...)``): start from the given duals.
@@ -746,7 +748,7 @@ class OCP:
             return self._solvers[key]
         self._functions()  # the dynamics must be declared
         cvodes = self._dynamics[0] == "ode" and self._dynamics[2] == "cvodes"
-        mapped = compiled and not cvodes
+        mapped = compiled and not cvodes and solver in COMPILABLE
         nlp = self.transcribe(time_state=solver == "fatrop", mapped=mapped)
         if any(nlp.discrete) and solver != "bonmin":
             raise InputError("solver", f"discrete controls need a mixed-integer solver (bonmin), got {solver!r}")
@@ -809,7 +811,7 @@ class OCP:
         compiled : bool | None
             Evaluate the NLP's functions from generated, compiled C code (cached
             on disk, see :mod:`sensorplan.ocp.compiled`); None: :func:`compiled_by_default`
-            (yes, unless ``SENSORPLAN_COMPILED=0``; CVODES dynamics are never compiled).
+            (yes, unless ``SENSORPLAN_COMPILED=0``; never for CVODES dynamics or bonmin).
         """
         if warm is not None:
             if guess is not None:
