@@ -4,14 +4,15 @@
 evaluates (objective, constraints, their gradient, Jacobian and Lagrangian
 Hessian), compiles it once into a shared library and creates the ``nlpsol``
 from that library. The library is cached on disk under a hash of the serialised
-NLP, the plugin, its options, the CasADi version and the compiler command, so
+NLP, the plugin, the options that shape the generated functions, the CasADi
+version and the compiler command, so
 that the same problem built again (in this or any other process) loads it
 without compiling. Several processes may compile the same problem at once:
 each writes a private file and renames it into place atomically.
 
 Compilation is the default of ``OCP.solve`` (``compiled=None``) unless the
-environment sets ``SENSORPLAN_COMPILED=0``. The cache directory is ``$SENSORPLAN_CACHE`` (default ``~/.cache/sensorplan``),
-its ``ocp/`` subfolder. The compiler is ``$CC`` (default ``cc``, then ``gcc``,
+environment sets ``SENSORPLAN_COMPILED=0``. The cache directory is
+``$SENSORPLAN_CACHE`` (default ``~/.cache/sensorplan``), its ``ocp/`` subfolder. The compiler is ``$CC`` (default ``cc``, then ``gcc``,
 ``clang``), called as ``CC -O1 -fPIC -shared``; with none found the caller
 falls back to CasADi's virtual machine (one line on stderr, once per process).
 
@@ -87,9 +88,24 @@ def compiled_nlpsol(name: str, plugin: str, problem: dict, options: dict):
 def _hash(problem: dict, plugin: str, options: dict, compiler: list[str]) -> str:
     functions = ca.Function("nlp", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
     digest = hashlib.sha256(functions.serialize().encode())
-    for part in (plugin, repr(sorted(options.items(), key=str)), ca.__version__, " ".join(compiler + list(FLAGS))):
+    generating = {key: value for key, value in options.items() if _shapes_the_code(plugin, key)}
+    for part in (plugin, repr(sorted(generating.items(), key=str)), ca.__version__,
+                 " ".join(compiler + list(FLAGS))):
         digest.update(b"\0" + part.encode())
     return digest.hexdigest()[:32]
+
+
+#: nlpsol options that only steer the run (printing, timing, fatrop's stage sizes), not the generated functions.
+RUN_OPTIONS = {"print_time", "record_time", "print_header", "print_iteration", "print_status", "qpsol",
+               "qpsol_options", "structure_detection", "N", "nx", "nu", "ng", "equality", "discrete"}
+
+
+def _shapes_the_code(plugin: str, key: str) -> bool:
+    """Whether the option ``key`` may change which functions the plugin generates (so enters the hash):
+    the plugin's own options (``ipopt.tol``, warm starts, ...) do not, except its Hessian approximation."""
+    if key == f"{plugin}.hessian_approximation":
+        return True
+    return not key.startswith(f"{plugin}.") and key not in RUN_OPTIONS
 
 
 def _build_library(generator: ca.Function, library: pathlib.Path, compiler: list[str]) -> bool:

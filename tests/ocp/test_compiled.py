@@ -72,6 +72,10 @@ def test_compiled_and_virtual_machine_agree(cache, solver):
     assert compiled.timings["compile_s"] > 0 and vm.timings["compile_s"] == 0
     assert compiled.timings["build_s"] == pytest.approx(sum(compiled.timings[k] for k in
                                                             ("transcribe_s", "compile_s", "nlpsol_s")))
+    libraries = sorted(cache.glob("ocp/*.so"))
+    option = {"ipopt.tol": 1e-9} if solver == "ipopt" else {"fatrop.tol": 1e-9}  # steers the run, not the code
+    again = ocp.solve(params={"x0": [0, 1]}, solver=solver, compiled=True, options=option)
+    assert again.compiled and again.timings["compile_s"] == 0 and sorted(cache.glob("ocp/*.so")) == libraries
 
 
 def test_a_second_process_reuses_the_cached_library(cache):
