@@ -8,7 +8,8 @@ reference OCPs built with it.
 - :mod:`sensorplan.ocp.solution`: :class:`~sensorplan.ocp.solution.Solution`.
 - :mod:`sensorplan.ocp.nlp`: the transcribed :class:`~sensorplan.ocp.nlp.NLP`
   and its stage-wise layout (pack, unpack, shift for warm starts).
-- :mod:`sensorplan.ocp.compiled`: generated, compiled NLP functions, cached on disk.
+- :mod:`sensorplan.ocp.codegen`: CasADi functions and whole NLPs generated to
+  C, compiled and cached on disk.
 - :mod:`sensorplan.ocp.unicycle`: minimum-time second-order unicycle (2.4)
   with obstacles (``sensorplan solve unicycle``).
 

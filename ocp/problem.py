@@ -80,7 +80,7 @@ from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.integrators import rk4
 from sensorplan.models.stdio import native_stdout_silenced
 from sensorplan.models.validation import positive_int
-from sensorplan.ocp.compiled import compiled_by_default, compiled_nlpsol
+from sensorplan.ocp.codegen import compiled_by_default, compiled_nlpsol
 from sensorplan.ocp.nlp import NLP, NODE_GROUPS
 from sensorplan.ocp.solution import Solution
 
@@ -808,8 +808,8 @@ class OCP:
             overridable through ``options``). Excludes ``guess``.
         compiled : bool | None
             Evaluate the NLP's functions from generated, compiled C code (cached
-            on disk, see :mod:`sensorplan.ocp.compiled`); None: :func:`compiled_by_default`
-            (yes, unless ``SENSORPLAN_COMPILED=0``; never for CVODES dynamics or bonmin).
+            on disk, see :mod:`sensorplan.ocp.codegen`); None: :func:`~sensorplan.ocp.codegen.compiled_by_default`
+            (yes, unless ``SENSORPLAN_COMPILE=0``; never for CVODES dynamics or bonmin).
         """
         if warm is not None:
             if guess is not None:

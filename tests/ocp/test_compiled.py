@@ -8,7 +8,7 @@ import sys
 import pytest
 from casadi import vertcat
 
-from sensorplan.ocp.compiled import find_compiler
+from sensorplan.ocp.codegen import find_compiler
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="needs a C compiler")
 
@@ -72,20 +72,20 @@ def test_compiled_and_virtual_machine_agree(cache, solver):
     assert compiled.timings["compile_s"] > 0 and vm.timings["compile_s"] == 0
     assert compiled.timings["build_s"] == pytest.approx(sum(compiled.timings[k] for k in
                                                             ("transcribe_s", "compile_s", "nlpsol_s")))
-    libraries = sorted(cache.glob("ocp/*.so"))
+    libraries = sorted(cache.glob("casadi/nlp_*.so"))
     option = {"ipopt.tol": 1e-9} if solver == "ipopt" else {"fatrop.tol": 1e-9}  # steers the run, not the code
     again = ocp.solve(params={"x0": [0, 1]}, solver=solver, compiled=True, options=option)
-    assert again.compiled and again.timings["compile_s"] == 0 and sorted(cache.glob("ocp/*.so")) == libraries
+    assert again.compiled and again.timings["compile_s"] == 0 and sorted(cache.glob("casadi/nlp_*.so")) == libraries
 
 
 def test_a_second_process_reuses_the_cached_library(cache):
     vdp().solve(params={"x0": [0, 1]}, solver="ipopt", compiled=True)  # fills the cache (or finds it)
-    libraries = sorted(cache.glob("ocp/*.so"))
+    libraries = sorted(cache.glob("casadi/nlp_*.so"))
     result = _child({})
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
     assert out["compiled"] and out["second_compiled"] and out["compile_s"] == 0.0
-    assert sorted(cache.glob("ocp/*.so")) == libraries  # nothing new was compiled
+    assert sorted(cache.glob("casadi/nlp_*.so")) == libraries  # nothing new was compiled
 
 
 @pytest.mark.parametrize("compiler", ["/nonexistent/cc", "false"])
@@ -96,4 +96,4 @@ def test_without_a_working_compiler_one_line_and_the_virtual_machine(tmp_path, c
     assert not out["compiled"] and not out["second_compiled"] and out["compile_s"] == 0.0
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "virtual machine" in lines[0], result.stderr
-    assert not list(tmp_path.glob("ocp/*.so"))
+    assert not list(tmp_path.glob("casadi/nlp_*.so"))
