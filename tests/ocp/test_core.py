@@ -149,8 +149,9 @@ def test_sample_reintegrates_between_nodes():
     np.testing.assert_allclose(xs[0], exact, atol=1e-8)
 
 
-def test_minimum_time_double_integrator_is_bang_bang():
-    ocp = OCP(N=40, T=FreeTime(guess=1.0, lb=0.1, ub=10))
+def double_integrator(N=40, horizon_in_path=False):
+    """Minimum time from rest at 0 to rest at 1 with |a| <= 1: bang-bang, T = 2."""
+    ocp = OCP(N=N, T=FreeTime(guess=1.0, lb=0.1, ub=10))
     p, v = ocp.state("p"), ocp.state("v")
     a = ocp.control("a")
     ocp.set_ode(ca.vertcat(v, a))
@@ -158,7 +159,13 @@ def test_minimum_time_double_integrator_is_bang_bang():
     ocp.set_bounds(a, -1, 1)
     ocp.subject_to_initial(ca.vertcat(p, v) == [0, 0])
     ocp.subject_to_final(ca.vertcat(p, v) == [1, 0])
-    sol = ocp.solve(options=TOL)
+    if horizon_in_path:  # a path constraint that uses the horizon: one T per node in fatrop's form
+        ocp.subject_to(v * ocp.T <= 10)
+    return ocp
+
+
+def test_minimum_time_double_integrator_is_bang_bang():
+    sol = double_integrator().solve(options=TOL)
     assert abs(sol.T - 2.0) < 1e-8  # exact for an even N: switch at the midpoint
     assert sol.t[-1] == pytest.approx(2.0)
 
@@ -322,3 +329,66 @@ def test_warm_start_with_multipliers():
     warm = ocp.solve(params={"x0": [0, 1]}, guess=cold, options=options)
     assert warm.success and warm.iterations <= 1 < cold.iterations  # primal and dual start at the optimum
     assert abs(warm.cost - cold.cost) < 1e-10
+
+
+def test_fatrop_solves_a_free_horizon_by_time_scaling():
+    ocp = double_integrator(horizon_in_path=True)
+    sol = ocp.solve(solver="fatrop")
+    assert sol.solver == "fatrop" and sol.time_state and sol.success
+    assert abs(sol.T - 2.0) < 1e-6  # bang-bang, switch at the midpoint (exact for an even N)
+    nlp = ocp.transcribe(time_state=True)
+    assert nlp.ns == 3 and nlp.w.shape[0] == 41 * 3 + 40  # [p, v, T] at every node, no global T
+    np.testing.assert_allclose(nlp.unpack(sol.w)[0], sol.x)
+    ipopt = ocp.solve(solver="ipopt")
+    assert not ipopt.time_state and abs(ipopt.T - sol.T) < 1e-6
+    np.testing.assert_allclose(ipopt.x, sol.x, atol=1e-5)
+    # a solution of one form starts the other
+    assert ocp.solve(solver="ipopt", guess=sol).success and ocp.solve(solver="fatrop", guess=ipopt).success
+
+
+def test_auto_picks_fatrop_unless_the_options_or_the_problem_say_otherwise():
+    ocp = double_integrator(N=8)
+    assert ocp.choose_solver() == "fatrop"
+    assert ocp.choose_solver("auto", {"ipopt.tol": 1e-9}) == "ipopt"
+    assert ocp.solve().solver == "fatrop"
+    mixed = OCP(N=3, T=3.0)
+    x, k = mixed.state("x"), mixed.control("k", discrete=True)
+    mixed.set_discrete(x + k)
+    assert mixed.choose_solver() == "bonmin"
+    with pytest.raises(InputError, match="solver"):
+        ocp.choose_solver("snopt")
+
+
+def test_shifting_moves_every_node_one_interval_earlier():
+    ocp = double_integrator(N=4)
+    for time_state in (False, True):
+        nlp = ocp.transcribe(time_state=time_state)
+        x = np.arange(10.0).reshape(5, 2)
+        u = 100 + np.arange(4.0).reshape(4, 1)
+        w = nlp.shift_primal(nlp.pack(x, u, 3.0))
+        x_s, u_s, T = nlp.unpack(w)
+        np.testing.assert_array_equal(x_s, np.vstack([x[1:], x[-1:]]))
+        np.testing.assert_array_equal(u_s, np.vstack([u[1:], u[-1:]]))
+        assert T == 3.0
+        lam = np.arange(nlp.lbg.size, dtype=float)
+        shifted = nlp.shift_constraint_multipliers(lam)
+        gap0, gap1 = nlp.rows[0]["gap"], nlp.rows[1]["gap"]
+        np.testing.assert_array_equal(shifted[slice(*gap0)], lam[slice(*gap1)])
+        initial, final = nlp.rows[0]["initial"], nlp.rows[-1]["final"]
+        np.testing.assert_array_equal(shifted[slice(*initial)], lam[slice(*initial)])
+        np.testing.assert_array_equal(shifted[slice(*final)], lam[slice(*final)])
+
+
+def test_timings_cover_declaration_transcription_compilation_and_solve():
+    sol = double_integrator(N=8).solve(solver="ipopt")
+    keys = ("declare_s", "transcribe_s", "compile_s", "nlpsol_s", "build_s", "solve_s", "solver_wall_s",
+            "function_s")
+    assert all(k in sol.timings and sol.timings[k] >= 0 for k in keys)
+    assert sol.timings["declare_s"] > 0 and sol.timings["transcribe_s"] > 0 and sol.timings["compile_s"] == 0
+    assert sol.timings["build_s"] == pytest.approx(sol.timings["transcribe_s"] + sol.timings["nlpsol_s"])
+
+
+def test_verbose_prints_the_solver_log(capfd):
+    double_integrator(N=4).solve(solver="ipopt", verbose=True)
+    out, _ = capfd.readouterr()
+    assert "EXIT: Optimal Solution Found" in out

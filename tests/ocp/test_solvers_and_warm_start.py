@@ -1,5 +1,5 @@
-"""Solver choice, fatrop on a free horizon by time scaling, receding-horizon warm starts, atomic declarations,
-setup timings, and variable bounds against the same bounds written as constraints."""
+"""Receding-horizon warm starts, atomic declarations, and variable bounds against the same bounds written as
+constraints."""
 import importlib.util
 import pathlib
 
@@ -13,67 +13,6 @@ from sensorplan.ocp import OCP, FreeTime
 from sensorplan.ocp.unicycle import straight_line_guess
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-
-
-def double_integrator(N=40):
-    ocp = OCP(N=N, T=FreeTime(guess=1.0, lb=0.1, ub=10))
-    p, v = ocp.state("p"), ocp.state("v")
-    a = ocp.control("a")
-    ocp.set_ode(ca.vertcat(v, a))
-    ocp.minimize_time()
-    ocp.set_bounds(a, -1, 1)
-    ocp.subject_to_initial(ca.vertcat(p, v) == [0, 0])
-    ocp.subject_to_final(ca.vertcat(p, v) == [1, 0])
-    ocp.subject_to(v * ocp.T <= 10)  # a path constraint that uses the horizon: one T per node in fatrop's form
-    return ocp
-
-
-def test_fatrop_solves_a_free_horizon_by_time_scaling():
-    ocp = double_integrator()
-    sol = ocp.solve(solver="fatrop")
-    assert sol.solver == "fatrop" and sol.time_state and sol.success
-    assert abs(sol.T - 2.0) < 1e-6  # bang-bang, switch at the midpoint (exact for an even N)
-    nlp = ocp.transcribe(time_state=True)
-    assert nlp.ns == 3 and nlp.w.shape[0] == 41 * 3 + 40  # [p, v, T] at every node, no global T
-    np.testing.assert_allclose(nlp.unpack(sol.w)[0], sol.x)
-    ipopt = ocp.solve(solver="ipopt")
-    assert not ipopt.time_state and abs(ipopt.T - sol.T) < 1e-6
-    np.testing.assert_allclose(ipopt.x, sol.x, atol=1e-5)
-    # a solution of one form starts the other
-    assert ocp.solve(solver="ipopt", guess=sol).success and ocp.solve(solver="fatrop", guess=ipopt).success
-
-
-def test_auto_picks_fatrop_unless_the_options_or_the_problem_say_otherwise():
-    ocp = double_integrator(N=8)
-    assert ocp.choose_solver() == "fatrop"
-    assert ocp.choose_solver("auto", {"ipopt.tol": 1e-9}) == "ipopt"
-    assert ocp.solve().solver == "fatrop"
-    mixed = OCP(N=3, T=3.0)
-    x, k = mixed.state("x"), mixed.control("k", discrete=True)
-    mixed.set_discrete(x + k)
-    assert mixed.choose_solver() == "bonmin"
-    with pytest.raises(InputError, match="solver"):
-        ocp.choose_solver("snopt")
-
-
-def test_shifting_moves_every_node_one_interval_earlier():
-    ocp = double_integrator(N=4)
-    for time_state in (False, True):
-        nlp = ocp.transcribe(time_state=time_state)
-        x = np.arange(10.0).reshape(5, 2)
-        u = 100 + np.arange(4.0).reshape(4, 1)
-        w = nlp.shift_primal(nlp.pack(x, u, 3.0))
-        x_s, u_s, T = nlp.unpack(w)
-        np.testing.assert_array_equal(x_s, np.vstack([x[1:], x[-1:]]))
-        np.testing.assert_array_equal(u_s, np.vstack([u[1:], u[-1:]]))
-        assert T == 3.0
-        lam = np.arange(nlp.lbg.size, dtype=float)
-        shifted = nlp.shift_constraint_multipliers(lam)
-        gap0, gap1 = nlp.rows[0]["gap"], nlp.rows[1]["gap"]
-        np.testing.assert_array_equal(shifted[slice(*gap0)], lam[slice(*gap1)])
-        initial, final = nlp.rows[0]["initial"], nlp.rows[-1]["final"]
-        np.testing.assert_array_equal(shifted[slice(*initial)], lam[slice(*initial)])
-        np.testing.assert_array_equal(shifted[slice(*final)], lam[slice(*final)])
 
 
 def test_receding_horizon_warm_starts_take_three_times_fewer_iterations():
@@ -102,21 +41,6 @@ def test_rejected_declarations_change_nothing():
     with pytest.raises(InputError, match="final constraint"):  # the second row is bad: the first is not kept
         ocp.subject_to_final(ca.vertcat(x[0] == 1, ca.SX.sym("z") == 0))
     assert ocp._final.g == []
-
-
-def test_timings_cover_declaration_transcription_compilation_and_solve():
-    sol = double_integrator(N=8).solve(solver="ipopt")
-    keys = ("declare_s", "transcribe_s", "compile_s", "nlpsol_s", "build_s", "solve_s", "solver_wall_s",
-            "function_s")
-    assert all(k in sol.timings and sol.timings[k] >= 0 for k in keys)
-    assert sol.timings["declare_s"] > 0 and sol.timings["transcribe_s"] > 0 and sol.timings["compile_s"] == 0
-    assert sol.timings["build_s"] == pytest.approx(sol.timings["transcribe_s"] + sol.timings["nlpsol_s"])
-
-
-def test_verbose_prints_the_solver_log(capfd):
-    double_integrator(N=4).solve(solver="ipopt", verbose=True)
-    out, _ = capfd.readouterr()
-    assert "EXIT: Optimal Solution Found" in out
 
 
 def _unicycle(N, bounds_as_bounds):
