@@ -82,6 +82,7 @@ from sensorplan.models.stdio import native_stdout_silenced
 from sensorplan.models.validation import positive_int
 from sensorplan.ocp.codegen import compiled_by_default, compiled_nlpsol
 from sensorplan.ocp.nlp import NLP, NODE_GROUPS
+from sensorplan.ocp.interrupts import native_solve, raise_if_interrupted
 from sensorplan.ocp.solution import Solution
 
 INTEGRATORS = ("rk4", "cvodes")
@@ -827,13 +828,14 @@ class OCP:
             w0, multipliers = self._initial_guess(guess, nlp), _multipliers(guess, nlp)
         silence = native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
         start = time.perf_counter()
-        with silence:
+        with silence, native_solve(solver):
             result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg, **multipliers)
         solve_s = time.perf_counter() - start
         stats = function.stats()
         status = stats.get("return_status")
         if not isinstance(status, str):  # fatrop, bonmin report numbers: use CasADi's unified status
             status = str(stats.get("unified_return_status", status))
+        raise_if_interrupted(solver, status)
         success = bool(stats.get("success", False))
         timings = {"declare_s": self._declare_s, **setup, "solve_s": solve_s,
                    "solver_wall_s": float(stats.get("t_wall_total", np.nan)),
