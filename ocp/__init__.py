@@ -6,12 +6,17 @@ reference OCPs built with it.
   stage/terminal cost, minimum time, path and boundary constraints, bounds;
   IPOPT, fatrop, sqpmethod, bonmin). Its module docstring is the API reference.
 - :mod:`sensorplan.ocp.solution`: :class:`~sensorplan.ocp.solution.Solution`.
+- :mod:`sensorplan.ocp.nlp`: the transcribed :class:`~sensorplan.ocp.nlp.NLP`
+  and its stage-wise layout (pack, unpack, shift for warm starts).
+- :mod:`sensorplan.ocp.codegen`: CasADi functions and whole NLPs generated to
+  C, compiled and cached on disk.
 - :mod:`sensorplan.ocp.unicycle`: minimum-time second-order unicycle (2.4)
   with obstacles (``sensorplan solve unicycle``).
 
 >>> from sensorplan.ocp import OCP, FreeTime, Solution
 """
-from sensorplan.ocp.problem import NLP, OCP, Bounded, FreeTime
+from sensorplan.ocp.nlp import NLP
+from sensorplan.ocp.problem import OCP, Bounded, FreeTime
 from sensorplan.ocp.solution import Solution
 
 __all__ = ["OCP", "FreeTime", "Bounded", "NLP", "Solution"]

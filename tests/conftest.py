@@ -1,8 +1,9 @@
 """Test-session defaults.
 
-CasADi functions are evaluated by the SX virtual machine in the tests (``SENSORPLAN_COMPILE=0``):
-compiling each closed loop the tests build once would cost more than the tests themselves.
-``tests/ocp/test_codegen.py`` checks the compiled path against the virtual machine bit for bit.
+CasADi functions and OCPs are evaluated by the SX virtual machine in the tests (``SENSORPLAN_COMPILE=0``):
+compiling each closed loop and each OCP the tests build once would cost more than the tests themselves.
+``tests/ocp/test_codegen.py`` checks compiled functions against the virtual machine bit for bit,
+``tests/ocp/test_compiled.py`` compiled OCPs (``compiled=True``) against it; child processes inherit this.
 
 ``pytest`` runs the suite on two pytest-xdist workers (the target machine has two cores);
 ``pytest -n N`` chooses another count, ``-n 0`` or ``-p no:xdist`` runs serially. Tests that
