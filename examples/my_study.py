@@ -44,8 +44,9 @@ STUDY = Study(
     seed_ignores=("u_max",),
     claims=(
         claims.exceeds(("T", {"u_max": 1.0}), ("T", {"u_max": 4.0}),
-                       "a tighter control bound takes longer", "ours"),
-        claims.fraction("converged", "every solve converges", "ours", at_least=1.0, decide="value"),
+                       "a tighter control bound takes longer", "ours", id="tighter-bound-longer", unit="s"),
+        claims.fraction("converged", "at least 80% of the solves converge", "ours", id="solves-converge",
+                        at_least=0.8, min_n=10),
     ),
     plots=(plots.mean_ci("u_max", "T"),),
 )

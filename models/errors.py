@@ -1,7 +1,7 @@
 """Typed exceptions shared by every layer of the toolkit.
 
 The command line maps them to exit codes: :class:`InputError` -> 2,
-:class:`SolverError` -> 3, :class:`CheckFailed` -> 1.
+:class:`SolverError` -> 3, :class:`CheckFailed` -> 1, :class:`RowsFailed` -> 4.
 """
 
 
@@ -38,3 +38,16 @@ class SolverError(SensorplanError, RuntimeError):
 
 class CheckFailed(SensorplanError):
     """A verification check or a strict claim did not hold."""
+
+
+class RowsFailed(SensorplanError):
+    """A sweep finished, but some of its rows failed.
+
+    ``result`` is the command's full result (still printed); ``failures`` lists the failed rows
+    as ``"study point replicate: error"`` lines.
+    """
+
+    def __init__(self, result: dict, failures: list):
+        self.result = result
+        self.failures = list(failures)
+        super().__init__(f"{len(self.failures)} rows failed")

@@ -1,8 +1,9 @@
-"""The ``sensorplan`` command line (see CONTRACT.md).
+"""The ``sensorplan`` command line.
 
-Exit codes: 0 success; 1 a check failed; 2 bad input or usage (one line on
-stderr naming the bad field); 3 a solver failed (its status in the message or
-JSON). ``--json`` prints exactly one JSON object on stdout: anything a native
+Exit codes (:data:`EXIT_STATUS`): 0 success; 1 a check failed; 2 bad input or
+usage (one line on stderr naming the bad field); 3 a solver failed (its status
+in the message or JSON); 4 a sweep finished with failed rows (named on
+stderr). ``--json`` prints exactly one JSON object on stdout: anything a native
 solver prints is sent to stderr while the command runs.
 """
 from __future__ import annotations
@@ -16,7 +17,13 @@ import pkgutil
 import sys
 from importlib import metadata
 
-from sensorplan.models.errors import CheckFailed, InputError, SolverError
+from sensorplan.models.errors import CheckFailed, InputError, RowsFailed, SolverError
+
+EXIT_STATUS = (
+    "exit status: 0 success; 1 a check failed (or, with --strict, a claim not reproduced); 2 bad input or usage "
+    "(one line on stderr naming the bad field); 3 a solver failed (its status in the message); 4 a sweep "
+    "(study run, reproduce) finished but some rows failed: each is named on stderr (study, grid point, "
+    "replicate, error) and in summary.json; `study run NAME --retry-failed` recomputes them")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,7 +58,8 @@ def _add_json(parser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="sensorplan", description="Information-driven sensor path planning and control: "
-                     "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).")
+                     "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).",
+                     epilog=EXIT_STATUS)
     parser.add_argument("--version", action="version", version=f"sensorplan {_version()}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
@@ -138,6 +146,13 @@ def main(argv=None) -> int:
             result, status = {"status": exc.status, "solver": exc.solver, "error": str(exc)}, 3
         except CheckFailed as exc:
             result, status = exc.args[0], 1
+        except RowsFailed as exc:
+            result, status = exc.result, 4
+            print(f"sensorplan: {len(exc.failures)} rows failed:", file=sys.stderr)
+            for line in exc.failures[:20]:
+                print(f"  {line}", file=sys.stderr)
+            if len(exc.failures) > 20:
+                print(f"  ... and {len(exc.failures) - 20} more (summary.json lists them)", file=sys.stderr)
         with out:
             if result is not None:
                 out.write((json.dumps(result, default=_json_default) if as_json else _format_text(result)) + "\n")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from sensorplan.models.errors import CheckFailed, InputError
+from sensorplan.models.errors import CheckFailed, InputError, RowsFailed
 
 # The engine (numpy, pandas, dask) is imported by the handlers, not here: every
 # `sensorplan` command builds this parser, and most never run a study.
@@ -43,6 +43,21 @@ def add_parsers(commands, add_json) -> None:
     show.add_argument("--out", metavar="DIR", required=True, help="the study's output folder")
     add_json(show)
     show.set_defaults(handler=report_study)
+
+    stored = commands.add_parser("results", help="the README's results table and docs/results.md from the stored run",
+                                 description="Render the stored run (docs/results/*/summary.json, written by "
+                                             "`python docs/make_results.py`) as the README's results table and "
+                                             "docs/results.md.")
+    stored.add_argument("--store", metavar="DIR", default="docs/results", help="the stored run (default docs/results)")
+    stored.add_argument("--readme", metavar="FILE", default="README.md", help="README to update (default README.md)")
+    stored.add_argument("--page", metavar="FILE", default="docs/results.md",
+                        help="results page to write (default docs/results.md)")
+    action = stored.add_mutually_exclusive_group()
+    action.add_argument("--write", action="store_true", help="rewrite the README table and the results page")
+    action.add_argument("--check", action="store_true",
+                        help="exit 1 when the README table differs from the stored run's")
+    add_json(stored)
+    stored.set_defaults(handler=stored_results)
 
     reproduce = commands.add_parser("reproduce", help="run every registered study and write one report")
     reproduce.add_argument("--out", metavar="DIR", default="results", help="output folder (default results)")
@@ -105,7 +120,7 @@ def run_study(args) -> dict:
     report.study_report(outcome.out, summary)
     result = {**_brief(summary), "out": str(outcome.out), "computed": outcome.computed,
               "resumed": outcome.skipped, "text": _text(summary, outcome)}
-    _strict(args, summary["claims"], result)
+    _finish(args, [summary], result)
     return result
 
 
@@ -179,8 +194,7 @@ def reproduce_all(args) -> dict:
     path = report.reproduce_report(out, summaries, errors, wall, args.quick, executor, list(studies))
     claims = [c for s in summaries for c in s["claims"]]
     missing = [k for k in report.DISSERTATION_STUDIES if k not in studies]
-    lines = [f"ran {len(summaries)} studies in {wall:.1f} s ({executor}); "
-             f"{sum(c['reproduced'] for c in claims)}/{len(claims)} claims reproduced"]
+    lines = [f"ran {len(summaries)} studies in {wall:.1f} s ({executor}); {_tally(claims)}"]
     for s in summaries:
         lines.append(f"{s['study']}: {s['rows_ok']} ok, {s['rows_failed']} failed")
         lines.extend(_claim_lines(s["claims"]))
@@ -189,8 +203,29 @@ def reproduce_all(args) -> dict:
     lines.append(f"wrote {path}")
     result = {"report": str(path), "wall_time_s": wall, "studies": [_brief(s) for s in summaries],
               "failed_to_run": errors, "not_implemented": missing, "text": "\n".join(lines)}
-    _strict(args, claims, result)
+    _finish(args, summaries, result)
     return result
+
+
+def stored_results(args) -> dict:
+    from sensorplan.studies import results
+
+    store, readme, page = Path(args.store), Path(args.readme), Path(args.page)
+    if not (store / "run.json").is_file():
+        raise InputError("--store", f"{store} holds no stored run (no run.json); run `python docs/make_results.py`")
+    table = results.readme_table(store)
+    if args.write:
+        if not readme.is_file():
+            raise InputError("--readme", f"no such file: {readme}")
+        results.write(readme, page, store)
+    out = {"table": table, "text": table}
+    if args.check:
+        current = results.current_table(readme.read_text()) if readme.is_file() else None
+        out["matches"] = current == table
+        if not out["matches"]:
+            out["text"] = f"{readme}: the results table differs from the stored run; run `sensorplan results --write`"
+            raise CheckFailed(out)
+    return out
 
 
 # ------------------------------------------------------------ helpers
@@ -215,12 +250,26 @@ def _brief(summary: dict) -> dict:
 
 
 def _claim_lines(claims) -> list[str]:
-    def number(x):
-        return "nan" if x is None else f"{x:.4g}"
+    """One line per claim (cells indented under their family), verdicts from the claim protocol."""
+    from sensorplan.studies.format import number
 
-    return [f"  [{'reproduced' if c['reproduced'] else 'NOT reproduced'}] {c['claim']} ({c['source']}): "
-            f"{c['statistic']} = {number(c['value'])}, 95% CI [{number(c['ci95'][0])}, {number(c['ci95'][1])}]"
-            for c in claims]
+    top = [c for c in claims if not c.get("family")]
+    decided = sum(c["verdict"] != "inconclusive" for c in top)
+    lines = [f"  {decided} of {len(top)} claims decided at this size"]
+    for c in claims:
+        indent = "      " if c.get("family") else "  "
+        lo, hi = c["ci95"]
+        estimate = (f"{c['statistic']} = {number(c['value'])}, {100 * (1 - c['alpha']):g}% CI "
+                    f"[{number(lo)}, {number(hi)}], n = {c['n']}" if c["value"] is not None
+                    else c["details"].get("why", ""))
+        lines.append(f"{indent}[{c['verdict']}] {c['id']} ({c['source']}): {estimate}")
+    return lines
+
+
+def _tally(claims) -> str:
+    top = [c for c in claims if not c.get("family")]
+    counts = {v: sum(c["verdict"] == v for c in top) for v in ("reproduced", "refuted", "inconclusive")}
+    return f"{len(top)} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items())
 
 
 def _text(summary: dict, outcome) -> str:
@@ -233,6 +282,12 @@ def _text(summary: dict, outcome) -> str:
     return "\n".join([head, *_claim_lines(summary["claims"]), *errors, figures, tail])
 
 
-def _strict(args, claims, result) -> None:
+def _finish(args, summaries, result) -> None:
+    """Exit status 4 when rows failed (each named), else 1 under ``--strict`` when a claim is not reproduced."""
+    failures = [f"{s['study']} {f['point']} replicate {f['replicate']}: {f['error']}"
+                for s in summaries for f in s.get("failures", [])]
+    if failures:
+        raise RowsFailed(result, failures)
+    claims = [c for s in summaries for c in s["claims"] if not c.get("family")]
     if getattr(args, "strict", False) and not all(c["reproduced"] for c in claims):
         raise CheckFailed(result)

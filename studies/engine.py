@@ -377,6 +377,14 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
     return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
 
 
+def stored_rows(plan: Plan, out):
+    """The tidy table of ``plan``'s rows stored in ``out`` and the wall time of their last run."""
+    with stores.Store(out) as store:
+        last = store.last_plan(plan.study.name)
+        rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})
+    return stores.table(plan.study.name, plan.tasks, rows), (last[1] if last else None)
+
+
 def _results(study: Study, todo: list, client):
     """Yield ``(task, record)`` as rows finish: in order serially, as completed on Dask.
 

@@ -1,6 +1,7 @@
 """Claims, figures, ``summary.json`` and the HTML reports of studies."""
 from __future__ import annotations
 
+import base64
 import html
 import json
 import math
@@ -13,7 +14,8 @@ from typing import Sequence
 import pandas as pd
 
 from sensorplan.studies.engine import describe_error
-from sensorplan.studies.study import ClaimResult, Study
+from sensorplan.studies.format import number, plain
+from sensorplan.studies.study import Study
 
 PACKAGES = ("sensorplan", "numpy", "scipy", "casadi", "pandas", "pyarrow", "dask", "distributed",
             "matplotlib", "control", "cvxpy", "shapely", "networkx")
@@ -44,12 +46,14 @@ def package_versions() -> dict:
     return versions
 
 
-def _clean(value):
-    """JSON-safe: NaN/inf -> None, numpy scalars -> Python, tuples -> lists."""
+def clean(value):
+    """JSON-safe: NaN/inf -> None, numpy scalars and arrays -> Python, tuples -> lists."""
     if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): clean(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [clean(v) for v in value]
+    if hasattr(value, "tolist") and getattr(value, "ndim", 0):
+        return clean(value.tolist())
     if hasattr(value, "item") and not isinstance(value, (str, bytes)):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -57,21 +61,12 @@ def _clean(value):
     return value
 
 
-def evaluate_claims(study: Study, finished: pd.DataFrame) -> list[dict]:
-    """Every claim of ``study`` over the finished rows, as ``summary.json`` entries."""
-    entries = []
-    for claim in study.claims:
-        try:
-            results = claim.evaluate(finished)
-            results = results if isinstance(results, list) else [results]
-        except Exception as exc:  # noqa: BLE001 - an unevaluable claim is reported, not hidden
-            results = [ClaimResult(claim.text, False, "evaluation failed", math.nan, (math.nan, math.nan),
-                                   {"error": describe_error(exc)})]
-        for r in results:
-            entries.append(_clean({"claim": r.claim, "reproduced": bool(r.reproduced), "statistic": r.statistic,
-                                   "value": r.value, "ci95": list(r.ci95), "source": claim.source,
-                                   "details": dict(r.details)}))
-    return entries
+def evaluate_claims(study: Study, frame: pd.DataFrame) -> list[dict]:
+    """Every claim of ``study`` over the stored rows (ok and failed), as ``summary.json`` entries.
+
+    Every verdict comes from the claim protocol (:mod:`sensorplan.studies.claims`).
+    """
+    return [clean(result.to_dict()) for claim in study.claims for result in claim.evaluate(frame)]
 
 
 def make_figures(study: Study, finished: pd.DataFrame, folder: Path) -> tuple[list[str], list[str]]:
@@ -98,9 +93,9 @@ def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float 
     """Evaluate claims, draw figures and write ``out/summary.json``; returns the summary."""
     finished = frame[frame["status"] == "ok"].reset_index(drop=True) if len(frame) else frame
     failed = frame[frame["status"] == "failed"] if len(frame) else frame
-    claims = evaluate_claims(study, finished)
+    claims = evaluate_claims(study, frame)
     figures, figure_errors = make_figures(study, finished, out / "figures")
-    summary = _clean({
+    summary = clean({
         "study": study.name, "description": study.description, "version": study.version,
         "quick": plan.get("quick"), "grid": plan.get("grid"), "points": plan.get("points"),
         "replicates": plan.get("replicates"), "base_seed": plan.get("base_seed"),
@@ -120,51 +115,73 @@ def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float 
 
 # ------------------------------------------------------------ HTML
 
-_STYLE = """body{font-family:system-ui,sans-serif;max-width:70em;margin:2em auto;padding:0 1em;color:#222}
-table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left}
-th{background:#f3f3f3}.ok{color:#070;font-weight:bold}.no{color:#b00;font-weight:bold}
-img{max-width:48%;margin:.3em;border:1px solid #ddd}code{background:#f6f6f6;padding:0 .2em}"""
+_STYLE = """body{font-family:system-ui,sans-serif;max-width:78em;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}
+table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left;
+vertical-align:top}th{background:#f3f3f3}td.num{text-align:right;white-space:nowrap}
+.reproduced{color:#070;font-weight:bold}.refuted{color:#b00;font-weight:bold}.inconclusive{color:#666}
+tr.cell td{font-size:90%;background:#fafafa}tr.cell td:first-child{padding-left:2em}
+figure{display:inline-block;margin:.4em;max-width:48%;vertical-align:top}figure img{max-width:100%;border:1px solid #ddd}
+figcaption{font-size:85%;color:#555}code{background:#f6f6f6;padding:0 .2em}.why{font-size:85%;color:#555}"""
 
 
 def _fmt(value) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return html.escape(str(value))
+    if isinstance(value, (list, tuple)):
+        return ", ".join(_fmt(v) for v in value)
+    return html.escape(number(value))
+
+
+def _claim_row(c: dict) -> str:
+    lo, hi = c["ci95"]
+    cell = bool(c.get("family"))
+    label = c["id"].split("/", 1)[1] if cell else plain(c["claim"])
+    estimate = "" if c["value"] is None and not cell else _fmt(c["value"])
+    interval = "" if lo is None and hi is None else f"[{_fmt(lo)}, {_fmt(hi)}]"
+    margin = c.get("margin")
+    declared = f"{c.get('direction', '')} {_fmt(margin)} {html.escape(c.get('unit') or '')}".strip()
+    ident = "" if cell else f"<br><span class=why>{html.escape(c['id'])}</span>"
+    return (f"<tr class={'cell' if cell else 'claim'}><td>{html.escape(label)}{ident}</td>"
+            f"<td>{html.escape(str(c.get('source', '')))}</td><td>{html.escape(plain(c['statistic']))}</td>"
+            f"<td class=num>{estimate}</td><td class=num>{interval}</td><td>{declared}; "
+            f"{html.escape(str(c.get('interval', '')))}, alpha {_fmt(c.get('alpha'))}, min n {_fmt(c.get('min_n'))}</td>"
+            f"<td class=num>{_fmt(c.get('n'))}</td><td class=num>{_fmt(c.get('failed_rows'))}</td>"
+            f"<td class=num>{_fmt(c.get('detectable_effect'))}</td>"
+            f"<td class={c['verdict']}>{c['verdict']}<br><span class=why>"
+            f"{html.escape(str((c.get('details') or {}).get('why', '')))}</span></td></tr>")
+
+
+def _embedded(path: Path) -> str:
+    """A PNG as a data URI: the report is one self-contained file."""
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
 def study_section(summary: dict, base: Path, folder: Path, level: int = 2) -> str:
-    """One study's HTML: grid, counts, wall time, claims with verdicts, figures, tables."""
+    """One study's HTML: grid, counts, wall time, claims with verdicts, figures (embedded)."""
     h = f"h{level}"
-    rel = Path(".") if folder == base else folder.relative_to(base)
-    grid = "".join(f"<tr><td><code>{html.escape(k)}</code></td><td>{len(v)}</td><td>{_fmt(v)}</td></tr>"
+    grid = "".join(f"<tr><td><code>{html.escape(k)}</code></td><td class=num>{len(v)}</td><td>{_fmt(v)}</td></tr>"
                    for k, v in (summary.get("grid") or {}).items())
-    claims = "".join(
-        f"<tr><td>{html.escape(c['claim'])}</td><td>{html.escape(str(c.get('source', '')))}</td>"
-        f"<td>{html.escape(c['statistic'])}</td><td>{_fmt(c['value'])}</td>"
-        f"<td>[{_fmt(c['ci95'][0])}, {_fmt(c['ci95'][1])}]</td>"
-        f"<td class={'ok' if c['reproduced'] else 'no'}>{'reproduced' if c['reproduced'] else 'NOT reproduced'}"
-        f"</td></tr>" for c in summary.get("claims", []))
-    figures = "".join(f'<a href="{rel / p}"><img src="{rel / p}" alt="{html.escape(p)}"></a>'
-                      for p in summary.get("figures", []))
+    claims = "".join(_claim_row(c) for c in summary.get("claims", []))
+    top = [c for c in summary.get("claims", []) if not c.get("family")]
+    decided = sum(c["verdict"] != "inconclusive" for c in top)
+    figures = "".join(f'<figure><img src="{_embedded(folder / p)}" alt="{html.escape(p)}">'
+                      f"<figcaption>{html.escape(Path(p).name)}</figcaption></figure>"
+                      for p in summary.get("figures", []) if (folder / p).is_file())
     problems = "".join(f"<li>{html.escape(e)}</li>" for e in summary.get("figure_errors", []))
     failures = "".join(f"<li><code>{html.escape(f['point'])}</code> replicate {f['replicate']}: "
                        f"{html.escape(str(f['error']))}</li>" for f in summary.get("failures", []))
     return f"""<{h} id="{html.escape(summary['study'])}">{html.escape(summary['study'])}</{h}>
-<p>{html.escape(summary.get('description') or '')}</p>
+<p>{html.escape(plain(summary.get('description') or ''))}</p>
 <p>{summary.get('points')} grid points &times; {summary.get('replicates')} replicates =
 {summary.get('rows_planned')} rows; stored {summary.get('rows_stored')}, ok {summary.get('rows_ok')},
 failed {summary.get('rows_failed')}; wall time {_fmt(summary.get('wall_time_s'))} s;
 {'quick grid' if summary.get('quick') else 'full grid'}; base seed {summary.get('base_seed')};
-version {html.escape(str(summary.get('version')))}.
-Tables: <a href="{rel / 'results.csv'}">results.csv</a>, <a href="{rel / 'results.parquet'}">results.parquet</a>,
-<a href="{rel / 'summary.json'}">summary.json</a>.</p>
+version {html.escape(str(summary.get('version')))}. {decided} of {len(top)} claims decided at this size.
+The rows are in results.csv and results.parquet beside this study's summary.json.</p>
 <table><tr><th>axis</th><th>values</th><th>grid</th></tr>{grid}</table>
-<table><tr><th>claim</th><th>source</th><th>statistic</th><th>value</th><th>95% CI</th><th>verdict</th></tr>
-{claims or '<tr><td colspan=6>this study declares no claims</td></tr>'}</table>
-{f'<p>Failed rows:</p><ul>{failures}</ul>' if failures else ''}
-{f'<p class=no>Figures that failed:</p><ul>{problems}</ul>' if problems else ''}
+<table><tr><th>claim (id)</th><th>source</th><th>statistic</th><th>estimate</th><th>interval</th><th>declared</th>
+<th>n</th><th>failed rows</th><th>detectable effect</th><th>verdict</th></tr>
+{claims or '<tr><td colspan=10>this study declares no claims</td></tr>'}</table>
+{f'<p class=refuted>Failed rows:</p><ul>{failures}</ul>' if failures else ''}
+{f'<p class=refuted>Figures that failed:</p><ul>{problems}</ul>' if problems else ''}
 <div>{figures}</div>
 """
 
@@ -183,29 +200,42 @@ def versions_table(versions: dict) -> str:
     return f"<h2>Package versions</h2><table><tr><th>package</th><th>version</th></tr>{rows}</table>"
 
 
+_EXPLAINED = """<p>Each claim is declared with its study (statistic, direction and margin, interval method,
+alpha, minimum n) and judged by its interval only: <span class=reproduced>reproduced</span> when the whole interval
+lies on the claim's side of the margin, <span class=refuted>refuted</span> when it lies wholly on the other side,
+<span class=inconclusive>inconclusive</span> otherwise, or when n is below the minimum. Cells of a family (one per
+grid cell) keep their own verdicts; the family's verdict applies Holm's correction. The detectable effect is the
+half-width of the interval: the distance from the margin that this size could just decide.</p>"""
+
+
+def _tally(claims) -> str:
+    top = [c for c in claims if not c.get("family")]
+    return ", ".join(f"{sum(c['verdict'] == v for c in top)} {v}" for v in ("reproduced", "refuted", "inconclusive"))
+
+
 def reproduce_report(out: Path, summaries: Sequence[dict], errors: dict, wall_time_s: float, quick: bool,
                      executor: str, registered: Sequence[str]) -> Path:
-    """The single ``report.html`` of ``sensorplan reproduce``."""
+    """The single, self-contained ``report.html`` of ``sensorplan reproduce``."""
     missing = {k: v for k, v in DISSERTATION_STUDIES.items() if k not in set(registered)}
     claims = [c for s in summaries for c in s.get("claims", [])]
-    held = sum(c["reproduced"] for c in claims)
     overview = "".join(
-        f"<tr><td><a href='#{html.escape(s['study'])}'>{html.escape(s['study'])}</a></td><td>{s['points']}</td>"
-        f"<td>{s['replicates']}</td><td>{s['rows_ok']}</td><td>{s['rows_failed']}</td>"
-        f"<td>{_fmt(s['wall_time_s'])}</td><td>{sum(c['reproduced'] for c in s['claims'])}/{len(s['claims'])}</td>"
+        f"<tr><td><a href='#{html.escape(s['study'])}'>{html.escape(s['study'])}</a></td><td class=num>{s['points']}</td>"
+        f"<td class=num>{s['replicates']}</td><td class=num>{s['rows_ok']}</td><td class=num>{s['rows_failed']}</td>"
+        f"<td class=num>{_fmt(s['wall_time_s'])}</td><td>{_tally(s['claims'])}</td>"
         f"</tr>" for s in summaries)
     crashed = "".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in errors.items())
     absent = "".join(f"<li><code>{html.escape(k)}</code> &mdash; {html.escape(v)}</li>" for k, v in missing.items())
     body = f"""<p>Generated {time.strftime('%Y-%m-%d %H:%M:%S %Z')} by <code>sensorplan reproduce
-{'--quick' if quick else ''}</code> ({html.escape(executor)}); total wall time {wall_time_s:.1f} s.
-{len(summaries)} studies ran; {held} of {len(claims)} claims reproduced.</p>
-<h2>Not implemented yet</h2>
-{f'<p>These dissertation studies are not in the catalog yet, so nothing of them is reported here:</p><ul>{absent}</ul>'
- if absent else '<p>Every dissertation study is implemented.</p>'}
-{f'<h2 class=no>Studies that failed to run</h2><ul>{crashed}</ul>' if crashed else ''}
+{'--quick' if quick else ''}</code> ({html.escape(executor)}); total wall time {_fmt(wall_time_s)} s.
+{len(summaries)} studies ran; claims: {_tally(claims)}.
+{'At the quick size most claims have too few replicates to be decided: the stored full-size verdicts are in the '
+ 'README and docs/results.md of the repository.' if quick else ''}</p>
+{_EXPLAINED}
+{f'<h2>Not implemented yet</h2><ul>{absent}</ul>' if absent else ''}
+{f'<h2 class=refuted>Studies that failed to run</h2><ul>{crashed}</ul>' if crashed else ''}
 <h2>Overview</h2>
 <table><tr><th>study</th><th>points</th><th>replicates</th><th>rows ok</th><th>rows failed</th><th>wall time (s)</th>
-<th>claims reproduced</th></tr>{overview}</table>
+<th>claims</th></tr>{overview}</table>
 {''.join(study_section(s, out, out / s['study']) for s in summaries)}
 {versions_table(package_versions())}
 """

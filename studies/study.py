@@ -8,40 +8,16 @@ flat dict of metrics it returns.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import pandas as pd
 
+from sensorplan.studies.claims import Claim
+
 # run(point, seed) -> {"metric": number | str | bool, ...}; optional arrays under
 # the key "arrays" ({"name": ndarray}) are stored beside the row.
 RunFunction = Callable[[Mapping[str, object], int], Mapping[str, object]]
-
-
-@dataclass(frozen=True)
-class ClaimResult:
-    """One entry of ``summary.json`` (CONTRACT: claim, reproduced, statistic, value, ci95)."""
-
-    claim: str
-    reproduced: bool
-    statistic: str
-    value: float
-    ci95: tuple[float, float]
-    details: Mapping[str, object] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class Claim:
-    """A statement of the dissertation (or ours), tested over the stored results.
-
-    ``evaluate(results)`` gets the tidy table of finished rows (one per point
-    and replicate) and returns a :class:`ClaimResult`, or a list of them when
-    the claim is tested per grid cell.
-    """
-
-    text: str
-    source: str  # where the dissertation states it: "Table 5.1", "Fig. 6.3", "ours"
-    evaluate: Callable[[pd.DataFrame], "ClaimResult | list[ClaimResult]"]
 
 
 # plot(results, figures_dir) -> list of written PNG paths
@@ -66,7 +42,8 @@ class Study:
         Pure function ``run(point, seed) -> dict`` of one grid point.
     replicates, quick_replicates : int
         Replicates (independent seeds) per grid point.
-    claims : sequence of Claim
+    claims : sequence of :class:`sensorplan.studies.claims.Claim`
+        Declared with the study; their verdicts come from the claim protocol only.
     plots : sequence of callables ``plot(results, figures_dir) -> [paths]``
     version : str
         Bump when ``run`` changes meaning; part of the store key.

@@ -18,7 +18,8 @@ from sensorplan.models.velocity_fields import WORKSPACE, ZOOM_LEVELS
 from sensorplan.solvers.camera.mission import INTEREST_POINTS, prior_tracks
 from sensorplan.solvers.camera.dpgp import GibbsSettings, fit_dpgp
 from sensorplan.studies.blas import single_threaded_blas
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 
@@ -55,20 +56,6 @@ def run(point, seed):
         "ekl_min": float(grid.min()),
         "arrays": {"ekl_map": grid},
     }
-
-
-def _claim(results: pd.DataFrame) -> ClaimResult:
-    diff = (results["ekl_on_first_field"] - results["ekl_on_other_fields"]).to_numpy(float)
-    rng = np.random.default_rng(0)
-    boots = rng.choice(diff, (2000, diff.size)).mean(axis=1)
-    return ClaimResult(
-        claim="the DP-GP expected KL is lower along the first (well-known) field's trajectories",
-        reproduced=bool(diff.mean() < 0),
-        statistic="mean EKL on f1 training points minus mean EKL on the other fields' [nats]",
-        value=float(diff.mean()),
-        ci95=(float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))),
-        details={"runs": int(diff.size)},
-    )
 
 
 def plot_map(results: pd.DataFrame, figures_dir) -> list:
@@ -131,6 +118,9 @@ STUDY = Study(
     run=run,
     replicates=10,
     quick_replicates=2,
-    claims=(Claim("EKL is lowest where the prior is most informative", "Fig. 5.7", _claim),),
+    claims=(claims.exceeds("ekl_on_other_fields", "ekl_on_first_field", "the DP-GP expected KL is lower along the "
+                           "first (well-known) field's training trajectories than along the other fields'",
+                           "Fig. 5.7", id="ekl-lowest-on-known-field", interval="bootstrap", unit="nats",
+                           min_n=5),),
     plots=(plot_map, plot_fields),
 )

@@ -19,8 +19,9 @@ from sensorplan.solvers.camera.mission import PRIORS, MissionSettings, run_missi
 from sensorplan.solvers.camera.strategies import STRATEGIES
 from sensorplan.solvers.camera.dpgp import GibbsSettings
 from sensorplan.studies.blas import single_threaded_blas
+from sensorplan.studies import claims
 from sensorplan.studies.claims import bootstrap_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 
@@ -82,39 +83,25 @@ def long_table(results: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
-def _claims(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    for prior in [p for p in PRIORS if p in set(results["prior"])]:
-        df = results[results["prior"] == prior]
-        finals = {s: df[f"{s}_final_rms"].to_numpy(float) for s in STRATEGIES if f"{s}_final_rms" in df}
-        stats = {s: bootstrap_interval(x) for s, x in finals.items()}
-        others = [s for s in finals if s != "dpgp-ekl"]
-        if "dpgp-ekl" not in finals or not others:
-            continue
-        best_other = min(others, key=lambda s: stats[s][0])
-        paired = finals["dpgp-ekl"] - finals[best_other]  # same worlds: paired differences
-        value, ci = bootstrap_interval(paired)
-        enough = paired.size >= 2
-        reproduced = bool(enough and ci[1] < 0)  # judged on the whole 95% interval, like every claim
-        out.append(ClaimResult(
-            claim=f"{prior}: DP-GP EKL reaches the lowest final RMS error",
-            reproduced=reproduced,
-            statistic=f"mean paired difference of final RMS (5.4), dpgp-ekl minus the best other ({best_other}) [m/s]",
-            value=value,
-            ci95=ci,
-            details={
-                "means_ci95": {s: {"mean": m, "ci95": c} for s, (m, c) in stats.items()},
-                "first_field_observed": {s: float(np.nanmean(df[f"{s}_first_field_observed"].to_numpy(float)))
-                                         if np.isfinite(df[f"{s}_first_field_observed"].to_numpy(float)).any()
-                                         else None for s in finals},
-                "runs": int(paired.size),
-                "verdict": ("reproduced: EKL significantly lower at 95%" if reproduced
-                            else "not reproduced: too few runs for a confidence interval" if not enough
-                            else "not reproduced: EKL significantly higher at 95%" if ci[0] > 0
-                            else "not reproduced: difference not significant at 95%"),
-            },
-        ))
-    return out
+def _ekl_margin(ok, failed) -> claims.Estimate:
+    """``max over other strategies s of mean(EKL - s)`` of the final RMS (paired on the same worlds),
+    with a bootstrap over the runs: below 0 means DP-GP EKL is lower than every other strategy."""
+    others = [s for s in STRATEGIES if s != "dpgp-ekl" and f"{s}_final_rms" in ok]
+    if "dpgp-ekl_final_rms" not in ok or not others:
+        return claims.Estimate(float("nan"), 0, claims.draws_estimate(float("nan"), [], 0).interval)
+    diffs = np.column_stack([ok["dpgp-ekl_final_rms"].to_numpy(float) - ok[f"{s}_final_rms"].to_numpy(float)
+                             for s in others])
+    diffs = diffs[np.all(np.isfinite(diffs), axis=1)]
+    rng = np.random.default_rng(claims.claim_seed("ekl-lowest-final-rms"))
+    draws = diffs[rng.integers(0, len(diffs), (claims.BOOTSTRAP_RESAMPLES, len(diffs)))].mean(axis=1).max(axis=1) \
+        if len(diffs) else []
+    means = diffs.mean(axis=0) if len(diffs) else np.full(len(others), np.nan)
+    est = claims.draws_estimate(float(np.max(means)), draws, len(diffs))
+    return claims.Estimate(est.value, est.n, est.interval,
+                           {"closest_other": others[int(np.argmax(means))] if len(diffs) else None,
+                            "mean_ekl_minus": {s: float(m) for s, m in zip(others, means)},
+                            "mean_final_rms": {s: float(np.nanmean(ok[f"{s}_final_rms"].to_numpy(float)))
+                                               for s in ["dpgp-ekl", *others]}})
 
 
 def _run_curves(results: pd.DataFrame, strategy: str):
@@ -189,6 +176,9 @@ STUDY = Study(
     run=run,
     replicates=20,
     quick_replicates=1,
-    claims=(Claim("DP-GP EKL reaches the lowest final RMS error, per prior", "Figs 5.8, 5.10", _claims),),
+    claims=(claims.Claim("ekl-lowest-final-rms", "DP-GP EKL reaches a lower final RMS error (5.4) than every other "
+                         "strategy, under every prior", "Figs 5.8, 5.10",
+                         "max over the other strategies of the mean paired difference of final RMS, EKL minus other",
+                         "bootstrap", _ekl_margin, below=0.0, unit="m/s", min_n=5, by=("prior",), family_size=3),),
     plots=(plot_rms, plot_first_field),
 )

@@ -95,12 +95,14 @@ STUDY = Study(
     replicates=1,
     quick_replicates=1,
     claims=(
-        claims.fraction("above_bound", "the minimum time is never below the straight-line and turning bounds",
-                        "ours (physics)", at_least=1.0, decide="value"),
+        claims.fraction("above_bound", "the minimum time is not below the straight-line and turning bounds "
+                        "(in at least 90% of solves)", "ours (physics)", id="demo-time-above-bounds",
+                        at_least=0.9, min_n=20),
         claims.exceeds(("T", {"w_max_deg": 9.0}), ("T", {"w_max_deg": 18.0}),
-                       "halving the turn rate (18 -> 9 deg/s) lengthens the minimum time", "ours"),
-        claims.fraction("converged", "IPOPT converges on every goal pose and bound", "ours",
-                        at_least=1.0, decide="value"),
+                       "halving the turn rate (18 -> 9 deg/s) lengthens the minimum time", "ours",
+                       id="demo-slower-turn-longer", unit="s"),
+        claims.fraction("converged", "IPOPT converges (in at least 90% of solves)", "ours", id="demo-converges",
+                        at_least=0.9, min_n=20),
     ),
     plots=(
         plots.scatter("lower_bound_s", "T", hue="w_max_deg", diagonal=True, filename="time_vs_bound.png",

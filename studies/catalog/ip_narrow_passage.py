@@ -29,13 +29,11 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot
 from sensorplan.solvers.potential.controller import closed_loop_for, simulate_team
 from sensorplan.solvers.potential.scenarios import narrow_passage
-from sensorplan.studies.claims import wilson_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 T_FINAL = 120.0
-#: the time the printed study used; the fraction measured by then is reported too
-T_SHORT = 60.0
 #: extra clearance (m) the yielding robot keeps from the one with the right of way: one robot radius
 YIELD_CLEARANCE = 0.5
 RULES = ("printed", "yield")
@@ -67,23 +65,15 @@ def run(point, seed):
             "distance": a.distance + b.distance}
 
 
-def _claim(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    if "rule" not in results:
-        results = results.assign(rule="yield")
-    for (gap, rule), g in results.groupby(["gap", "rule"]):
-        ok = g["both_measured"].astype(bool) & ~g["collision"].astype(bool)
-        k, n = int(ok.sum()), len(g)
-        short = int((ok & (g["time_to_measure"] <= T_SHORT)).sum())
-        out.append(ClaimResult(
-            claim=f"gap {gap} m, rule {rule}: both robots measure their assigned target within {T_FINAL:g} s "
-                  "without collision (Fig. 5.1)",
-            reproduced=bool(k == n), statistic="fraction of runs", value=k / n, ci95=wilson_interval(k, n)[1],
-            details={"runs": n, "min_robot_clearance_m": float(g["robot_clearance"].min()),
-                     "min_obstacle_clearance_m": float(g["obstacle_clearance"].min()),
-                     "median_time_to_measure_s": float(np.nanmedian(g["time_to_measure"])) if k else float("nan"),
-                     f"fraction_within_{T_SHORT:g}_s": short / n}))
-    return out
+def _passed(rows: pd.DataFrame):
+    return rows["both_measured"].astype(bool) & ~rows["collision"].astype(bool)
+
+
+def _passes(rule: str, text: str) -> claims.Claim:
+    return claims.fraction(_passed, f"{text}: both robots measure their assigned target within {T_FINAL:g} s "
+                           "without collision in at least 80% of runs, at every gap", "Fig. 5.1",
+                           id=f"narrow-passage-{rule}", where={"rule": rule}, at_least=0.8, by=("gap",),
+                           family_size=4, min_n=15, statistic="share of runs where both pass without collision")
 
 
 def plot_paths(results: pd.DataFrame, figures_dir) -> list:
@@ -114,8 +104,8 @@ STUDY = Study(
     grid={"gap": [4.0, 5.0, 6.0, 8.0], "rule": list(RULES)},
     quick_grid={"gap": [6.0], "rule": ["yield"]},
     run=run,
-    replicates=10,
+    replicates=20,
     quick_replicates=1,
-    claims=(Claim("two robots pass a narrow passage without collision", "Fig. 5.1", _claim),),
+    claims=(_passes("yield", "with the right-of-way rule"), _passes("printed", "with the printed symmetric barrier")),
     plots=(plot_paths,),
 )

@@ -16,8 +16,8 @@ from sensorplan.models.potential import PotentialParameters
 from sensorplan.solvers.potential.controller import closed_loop
 from sensorplan.solvers.potential.reference import compare_with_ocp
 from sensorplan.solvers.potential.scenarios import single_target, start_around
-from sensorplan.studies.claims import t_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 
@@ -30,16 +30,6 @@ def run(point, seed):
     c = compare_with_ocp(loop, ws, chi0)
     return {"ip_time": c.ip_time, "ocp_time": c.ocp_time, "time_ratio": c.time_ratio,
             "ip_length": c.ip_length, "ocp_length": c.ocp_length, "length_ratio": c.length_ratio}
-
-
-def _ratio(results: pd.DataFrame) -> ClaimResult:
-    mean, ci = t_interval(results["time_ratio"])
-    return ClaimResult(
-        claim="the IP controller is never faster than the minimum-time OCP (time ratio >= 1; sanity of both)",
-        reproduced=bool(results["time_ratio"].min() >= 1.0), statistic="mean IP/OCP time ratio", value=mean,
-        ci95=ci, details={"min_ratio": float(results["time_ratio"].min()),
-                          "max_ratio": float(results["time_ratio"].max()),
-                          "mean_length_ratio": float(results["length_ratio"].mean())})
 
 
 def plot_ratio(results: pd.DataFrame, figures_dir) -> list:
@@ -66,6 +56,8 @@ STUDY = Study(
     run=run,
     replicates=10,
     quick_replicates=2,
-    claims=(Claim("IP-to-OCP time ratio", "ours (issue 6)", _ratio),),
+    claims=(claims.mean("time_ratio", "the IP controller is slower than the minimum-time OCP (mean time ratio "
+                        "IP/OCP above 1; a sanity check of both)", "ours", id="ip-slower-than-ocp", above=1.0,
+                        min_n=10, unit="ratio"),),
     plots=(plot_ratio,),
 )

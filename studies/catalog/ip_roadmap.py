@@ -26,8 +26,9 @@ from sensorplan.solvers.potential.escape_chain import (
 from sensorplan.solvers.potential.controller import closed_loop_for, simulate
 from sensorplan.solvers.potential.scenarios import concave_obstacle, two_traps
 from sensorplan.solvers.potential.roadmap import escape_until_measured, is_trapped
-from sensorplan.studies.claims import LEVEL, newcombe_interval, t_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.claims import LEVEL, t_interval
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 HALF_WIDTH = 12.0
@@ -84,18 +85,6 @@ def run(point, seed):
     return row
 
 
-def _higher_value(results: pd.DataFrame) -> ClaimResult:
-    results = results[results["scene"] == "concave"]
-    n = len(results)
-    k1, k2 = int(results["reached_T1"].astype(bool).sum()), int(results["reached_T2"].astype(bool).sum())
-    _, (lo, hi) = newcombe_interval(k1, k2, n)
-    return ClaimResult(
-        claim="after escaping, the robot measures the higher-value target T1 (V=0.2) more often than T2 (V=0.1)",
-        reproduced=bool(lo > 0), statistic="P(T1) - P(T2)", value=(k1 - k2) / n, ci95=(lo, hi),
-        details={"trials": n, "P_T1": k1 / n, "P_T2": k2 / n, "P_none": (n - k1 - k2) / n,
-                 "mean_roadmap_iterations": float(results["roadmap_iterations"].mean())})
-
-
 def bound_interval(est: ChainEstimate) -> dict:
     """``gamma`` and ``1/(1 - gamma)`` with 95% intervals: Wilson intervals of the row sums of
     ``B`` at the Bonferroni level ``1 - 0.05/n`` (a simultaneous 95% box), mapped through the
@@ -114,62 +103,58 @@ def bound_interval(est: ChainEstimate) -> dict:
             "B": np.round(est.B, 4).tolist()}
 
 
-def chain_differences(draws, est: ChainEstimate, seed: int = 0) -> dict:
+def chain_draws(draws, est: ChainEstimate, seed: int = 0) -> dict:
     """Bootstrap (``RESAMPLES``) of ``bound - mean(draws)`` and ``mean(draws) - c_0``: the draws
-    resampled with replacement, every row of ``[A B]`` from its multinomial; the two are
-    independent samples. Percentile 95% intervals."""
+    resampled with replacement, every row of ``[A B]`` from its multinomial (the two are
+    independent samples). Point values and the resampled values of both."""
     draws = np.asarray(draws, float)
     rng = np.random.default_rng(seed)
     means = draws[rng.integers(0, draws.size, (RESAMPLES, draws.size))].mean(axis=1)
     chain = est.resample(rng, RESAMPLES)
-    q = [0.5 - LEVEL / 2, 0.5 + LEVEL / 2]
-    # inverted-CDF quantiles: resamples whose row never reached a target give an infinite bound
-    ci = (lambda x: tuple(float(v) for v in np.quantile(x, q, method="inverted_cdf")))
     c = est.chain()
-    slack = chain["bound"] - means
-    # one-sided bootstrap p-values (percentile duality): of "mean > bound" and of "mean < bound"
-    return {"slack": float(c["bound"] - draws.mean()), "slack_ci95": ci(slack),
-            "p_exceeds": float(np.mean(slack >= 0)), "p_below": float(np.mean(slack <= 0)),
-            "vs_c": float(draws.mean() - c["c"][0]), "vs_c_ci95": ci(means - chain["c0"])}
+    # resamples whose row never reached a target give an infinite bound: percentile intervals
+    # of these draws use the inverted CDF (claims.draws_estimate)
+    return {"slack": float(c["bound"] - draws.mean()), "slack_draws": chain["bound"] - means,
+            "vs_c": float(draws.mean() - c["c"][0]), "vs_c_draws": means - chain["c0"]}
+
+
+def _t1_minus_t2(ok, failed) -> claims.Estimate:
+    rows = ok[ok["scene"] == "concave"] if "scene" in ok else ok.iloc[:0]
+    diff = rows["reached_T1"].astype(float) - rows["reached_T2"].astype(float) if len(rows) else []
+    est = claims.bootstrap_estimate(diff, seed=claims.claim_seed("roadmap-higher-value-target"))
+    return claims.Estimate(est.value, est.n, est.interval,
+                           {"P_T1": float(rows["reached_T1"].mean()) if len(rows) else None,
+                            "P_T2": float(rows["reached_T2"].mean()) if len(rows) else None})
+
+
+def _slack(ok, failed) -> claims.Estimate:
+    (scene, rows, est), = _scenes(ok)
+    d = chain_draws(rows["draws"], est)
+    mean, ci = t_interval(rows["draws"])
+    b = bound_interval(est)
+    return claims.Estimate(*_draws(d["slack"], d["slack_draws"], len(rows)),
+                           {"mean_draws": mean, "mean_draws_ci95": ci, "bound": b["bound"],
+                            "bound_ci95": b["bound_ci95"], "gamma": b["gamma"], "c_0": b["c"][0],
+                            "chains_per_trial": int(rows["chains"].iloc[0]),
+                            "censored_chains": int(rows["censored_chains"].sum()),
+                            "samples_per_row": b["samples_per_row"], "minima": b["minima"]})
+
+
+def _vs_c(ok, failed) -> claims.Estimate:
+    (scene, rows, est), = _scenes(ok)
+    d = chain_draws(rows["draws"], est)
+    return claims.Estimate(*_draws(d["vs_c"], d["vs_c_draws"], len(rows)),
+                           {"c_0": float(est.chain()["c"][0]), "mean_draws": float(rows["draws"].mean())})
+
+
+def _draws(value, draws, n):
+    est = claims.draws_estimate(value, draws, n)
+    return est.value, est.n, est.interval
 
 
 def _scenes(results: pd.DataFrame):
     for scene, rows in results.groupby("scene", sort=False):
         yield scene, rows, ChainEstimate.from_json(rows["chain"].iloc[0])
-
-
-def _bound(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    for scene, rows, est in _scenes(results):
-        mean, ci = t_interval(rows["draws"])
-        diff = chain_differences(rows["draws"], est)
-        lo, hi = diff["slack_ci95"]
-        out.append(ClaimResult(
-            claim=f"{scene}: mean number of milestone draws until a C-target (including the successful one, "
-                  f"= c_i of (4.41)) does not exceed 1/(1 - gamma); not reproduced if the 95% CI of "
-                  f"bound - mean lies below 0 (unit: a trial, the mean of `chains` independent chains)",
-            reproduced=bool(hi >= 0), statistic="1/(1 - gamma) - mean draws", value=diff["slack"], ci95=(lo, hi),
-            details={"scene": scene, "trials": len(rows), "mean_draws": mean, "mean_draws_ci95": ci,
-                     "strictly_below": bool(lo > 0), "p_one_sided_mean_exceeds_bound": diff["p_exceeds"],
-                     "p_one_sided_mean_below_bound": diff["p_below"], "chains_per_trial": int(rows["chains"].iloc[0]),
-                     "censored_chains": int(rows["censored_chains"].sum()), "longest_chain": int(rows["draws_max"].max()),
-                     "mean_visits_other_minima": float(rows["visits_other_minima"].mean()),
-                     **bound_interval(est)}))
-    return out
-
-
-def _markov(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    for scene, rows, est in _scenes(results):
-        diff = chain_differences(rows["draws"], est)
-        lo, hi = diff["vs_c_ci95"]
-        c0 = float(est.chain()["c"][0])
-        out.append(ClaimResult(
-            claim=f"{scene}: the mean number of draws equals c_0 = sum_k C_(0,k), C = (I - B)^-1, of the "
-                  f"estimated chain (4.40) (the Markov model holds; 95% CI of the difference contains 0)",
-            reproduced=bool(lo <= 0 <= hi), statistic="mean draws - c_0", value=diff["vs_c"], ci95=(lo, hi),
-            details={"scene": scene, "c_0": c0, "mean_draws": float(rows["draws"].mean()), "trials": len(rows)}))
-    return out
 
 
 def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
@@ -231,8 +216,19 @@ STUDY = Study(
     run=run,
     replicates=100,
     quick_replicates=2,
-    claims=(Claim("higher-value target reached more often after escape", "Fig. 5.3, (4.42)-(4.43)", _higher_value),
-            Claim("escape iterations below the 1/(1-gamma) bound", "(4.41)", _bound),
-            Claim("escape iterations equal c_i of the estimated chain", "(4.40)-(4.41)", _markov)),
+    claims=(
+        claims.Claim("roadmap-higher-value-target", "after escaping, the robot measures the higher-value target T1 "
+                     "(V = 0.2) more often than T2 (V = 0.1)", "Fig. 5.3, (4.42)-(4.43)",
+                     "P(T1) - P(T2) over the trials of the Fig. 5.3 scene", "bootstrap", _t1_minus_t2, above=0.0,
+                     unit="probability", min_n=20),
+        claims.Claim("escape-draws-below-bound", "the mean number of milestone draws until a C-target (including "
+                     "the successful one, c_i of (4.41)) is below the bound 1/(1 - gamma), in both scenes", "(4.41)",
+                     "1/(1 - gamma) - mean draws (chain rows and trials resampled)", "bootstrap", _slack, above=0.0,
+                     unit="draws", min_n=20, by=("scene",), family_size=2),
+        claims.Claim("escape-draws-match-chain", "the mean number of draws equals c_0 = sum_k C_(0,k), "
+                     "C = (I - B)^-1, of the estimated chain (4.40) within 0.1 draws, in both scenes",
+                     "(4.40)-(4.41)", "mean draws - c_0 (chain rows and trials resampled)", "bootstrap", _vs_c,
+                     above=-0.1, below=0.1, unit="draws", min_n=20, by=("scene",), family_size=2),
+    ),
     plots=(plot_roadmap, plot_bound),
 )

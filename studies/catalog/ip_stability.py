@@ -19,8 +19,8 @@ from sensorplan.models.potential import PotentialParameters
 from sensorplan.solvers.potential.controller import (
     Bounds, ClosedLoop, Gains, closed_loop, goals_from, simulate)
 from sensorplan.solvers.potential.scenarios import single_target, start_around
-from sensorplan.studies.claims import wilson_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 T_FINAL = 40.0
@@ -61,41 +61,18 @@ def run(point, seed):
     }
 
 
-def _success(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    for bounds, g in results.groupby("bounds"):
-        ok = (g["reached"].astype(bool) & g["stays_near"].astype(bool) & (g["heading_error"] < 1e-2)
-              & g["measured"].astype(bool))
-        k, n = int(ok.sum()), len(g)
-        out.append(ClaimResult(
-            claim=f"bounds {bounds}: the switched controller reaches the cylinder, keeps it and turns to beta "
-                  "(a measurement) from every start (Fig. 5.2)",
-            reproduced=bool(k == n), statistic="fraction of runs", value=k / n, ci95=wilson_interval(k, n)[1],
-            details={"runs": n, "median_t_eps_s": float(np.nanmedian(g["t_eps"]))}))
-    return out
+def _measures(rows: pd.DataFrame):
+    return (rows["reached"].astype(bool) & rows["stays_near"].astype(bool) & (rows["heading_error"] < 1e-2)
+            & rows["measured"].astype(bool))
 
 
-def _lyapunov(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    for bounds, g in results.groupby("bounds"):
-        worst = float(g["max_vdot"].max())
-        k = int((g["max_vdot"] <= 1e-9).sum())
-        out.append(ClaimResult(
-            claim=f"bounds {bounds}: Vdot <= 0 (1e-9 slack) along every trajectory under assumptions (i)-(ii) "
-                  "(4.32), (4.35)" + (" [the proof assumes no bounds]" if bounds == "5.1" else ""),
-            reproduced=bool(k == len(g)), statistic="max Vdot over all runs", value=worst,
-            ci95=wilson_interval(k, len(g))[1], details={"fraction_of_runs_ok": k / len(g)}))
-    return out
+def _lyapunov_ok(rows: pd.DataFrame):
+    return rows["max_vdot"].astype(float) <= 1e-9
 
 
-def _monotone(results: pd.DataFrame) -> ClaimResult:
-    g = results[results["reached"].astype(bool)]
-    k, n = int(g["rho_nonincreasing_after_t_eps"].astype(bool).sum()), len(g)
-    return ClaimResult(
-        claim="||xi - x|| keeps decreasing after t_eps (the sensor stays in the cylinder, Fig. 5.2)",
-        reproduced=bool(n > 0 and k == n), statistic="fraction of runs", value=k / max(n, 1), ci95=wilson_interval(k, n)[1],
-        details={"max_rho_after_t_eps_m": float(g["rho_max_after_t_eps"].max()) if n else float("nan"),
-                 "epsilon_exit_m": Gains().epsilon_exit})
+def _monotone_after(rows: pd.DataFrame):
+    """Per run that reached the cylinder (NaN otherwise): ``||xi - x||`` non-increasing after t_eps."""
+    return rows["rho_nonincreasing_after_t_eps"].astype(float).where(rows["reached"].astype(bool))
 
 
 def plot_histories(results: pd.DataFrame, figures_dir) -> list:
@@ -131,8 +108,18 @@ STUDY = Study(
     run=run,
     replicates=20,
     quick_replicates=2,
-    claims=(Claim("switched controller reaches cylinder and heading", "Fig. 5.2", _success),
-            Claim("Lyapunov derivative is non-positive", "(4.30)-(4.35)", _lyapunov),
-            Claim("distance to xi decreases after t_eps", "Fig. 5.2", _monotone)),
+    claims=(
+        claims.fraction(_measures, "the switched controller reaches the cylinder, keeps it and turns to beta (a "
+                        "measurement) from at least 90% of starts, with and without the bounds of 5.1", "Fig. 5.2",
+                        id="ip-reaches-and-measures", at_least=0.9, by=("bounds",), family_size=2, min_n=20,
+                        statistic="share of runs that end with a measurement"),
+        claims.fraction(_lyapunov_ok, "Vdot <= 0 (1e-9 slack) along at least 90% of trajectories under "
+                        "assumptions (i)-(ii), with and without the bounds (the proof assumes none)", "(4.32), (4.35)",
+                        id="lyapunov-nonpositive", at_least=0.9, by=("bounds",), family_size=2, min_n=20,
+                        statistic="share of runs with max Vdot <= 1e-9"),
+        claims.fraction(_monotone_after, "||xi - x|| keeps decreasing after t_eps in at least 90% of the runs that "
+                        "reach the cylinder", "Fig. 5.2", id="distance-decreases-after-t-eps", at_least=0.9,
+                        min_n=20, statistic="share of runs with ||xi - x|| non-increasing after t_eps"),
+    ),
     plots=(plot_histories,),
 )

@@ -8,7 +8,7 @@ particles around (8, 9) with association probabilities (0.6, 0.4), and a
 5 x 5 m FOV at zoom level 1.  Per grid point (S particles per field) the run
 draws the transient particles (4.47)-(4.51) ``repeats`` times, evaluates the
 estimator (4.61) and returns its sample variance; the claim fits
-``log var = a + b log S`` and tests ``b = -1 +- 0.1``.
+``log var = a + b log S`` over every row and tests ``b = -1 +- 0.1``.
 """
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ from sensorplan.models.gp import fit_gp
 from sensorplan.models.velocity_fields import ZOOM_LEVELS, simulate_trajectory
 from sensorplan.solvers.camera.particle_filter import ParticleSet, mc_expected_kl, sample_transient, transition
 from sensorplan.studies.blas import single_threaded_blas
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 FOV = (6.0, 7.0, ZOOM_LEVELS[0].lx, ZOOM_LEVELS[0].ly)
@@ -66,27 +67,13 @@ def _slope(df: pd.DataFrame) -> float:
     return float(np.polyfit(np.log(g.index.to_numpy(float)), np.log(g.to_numpy()), 1)[0])
 
 
-def loglog_slope(results: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> tuple[float, tuple[float, float]]:
-    """OLS slope of log(mean variance) on log S, with a bootstrap 95% CI over replicates."""
-    rng = np.random.default_rng(seed)
-    groups = [g for _, g in results.groupby("particles")]
-    boots = []
-    for _ in range(n_boot):
-        sample = pd.concat([g.sample(len(g), replace=True, random_state=rng.integers(2**31)) for g in groups])
-        boots.append(_slope(sample))
-    return _slope(results), (float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5)))
-
-
-def _claim(results: pd.DataFrame) -> ClaimResult:
-    slope, ci = loglog_slope(results)
-    return ClaimResult(
-        claim="the log-log slope of the estimator's variance against S is -1 +- 0.1",
-        reproduced=bool(abs(slope + 1.0) <= 0.1),
-        statistic="OLS slope of log var vs log S",
-        value=slope,
-        ci95=ci,
-        details={"S": sorted(results["particles"].unique().tolist())},
-    )
+def _loglog_slope(ok, failed) -> claims.Estimate:
+    """OLS slope of log(sample variance) on log S over every row (Student-t interval)."""
+    if ok.empty:
+        return claims.slope_estimate([], [])
+    est = claims.slope_estimate(np.log(ok["particles"].to_numpy(float)), np.log(ok["variance"].to_numpy(float)))
+    return claims.Estimate(est.value, est.n, est.interval,
+                           {"S": sorted(int(v) for v in ok["particles"].unique()), "rows": int(len(ok))})
 
 
 def plot_variance(results: pd.DataFrame, figures_dir) -> list:
@@ -116,6 +103,9 @@ STUDY = Study(
     run=run,
     replicates=5,
     quick_replicates=1,
-    claims=(Claim("Monte Carlo EKL variance ~ 1/S (Theorem 1)", "Theorem 1, Sec. 4.5.2", _claim),),
+    claims=(claims.Claim("mc-variance-one-over-s", "the Monte Carlo EKL estimator's variance is proportional to 1/S: "
+                         "the log-log slope of its variance against S lies within -1 +- 0.1", "Theorem 1, Sec. 4.5.2",
+                         "OLS slope of log variance on log S", "ols-slope", _loglog_slope, above=-1.1, below=-0.9,
+                         unit="slope", min_n=10),),
     plots=(plot_variance,),
 )

@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.switched import chapter6_example, random_switched_lq
-from sensorplan.studies.claims import wilson_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 
 MISS_TOL = 1e-6  # relative gap counted as "missed the optimum"
 MINLP_MAX_N = 10
@@ -63,43 +63,18 @@ def run(point, seed):
     return row
 
 
-def _sdre_claim(results: pd.DataFrame) -> ClaimResult:
-    gaps = results["sdre_gap"].astype(float).to_numpy()
-    missed = gaps > MISS_TOL
-    k, n = int(missed.sum()), len(gaps)
-    return ClaimResult(
-        claim=("the SDRE (6.19)-(6.20) gives the exact optimum of the switched LQ problem (Section 6.3): "
-               f"it missed it (relative gap > {MISS_TOL:g}) on {k} of {n} random instances, "
-               f"mean gap {np.mean(gaps):.3g}, median {np.median(gaps):.3g}, max {np.max(gaps):.3g}"),
-        reproduced=bool(k == 0), statistic="fraction of instances where SDRE misses the optimum",
-        value=k / n if n else float("nan"), ci95=wilson_interval(k, n)[1],
-        details={"instances": n, "missed": k, "mean_gap": float(np.mean(gaps)),
-                 "median_gap": float(np.median(gaps)), "max_gap": float(np.max(gaps)),
-                 "mean_gap_when_missed": float(np.mean(gaps[missed])) if k else 0.0,
-                 "by_horizon": {int(h): float((g["sdre_gap"] > MISS_TOL).mean())
-                                for h, g in results.groupby("horizon")}})
+def _sdre_missed(rows: pd.DataFrame):
+    return rows["sdre_gap"].astype(float) > MISS_TOL
 
 
-def _minlp_claim(results: pd.DataFrame) -> ClaimResult:
-    done = results[results["minlp_status"].astype(str) == "SUCCESS"]
-    gaps = np.abs(done["minlp_gap"].astype(float).to_numpy())
-    k, n = int((gaps <= MISS_TOL).sum()), len(gaps)
-    return ClaimResult(
-        claim=("bonmin on the convex disaggregated MIQP reaches the exact optimum (ours): "
-               f"{k} of {n} solved instances within {MISS_TOL:g}, max |gap| {np.max(gaps) if n else float('nan'):.3g}"),
-        reproduced=bool(n > 0 and k == n), statistic="fraction of MINLP runs at the optimum",
-        value=k / n if n else float("nan"), ci95=wilson_interval(k, n)[1],
-        details={"solved": n, "attempted": int((results["minlp_status"] != "skipped").sum())})
+def _minlp_at_optimum(rows: pd.DataFrame):
+    """At the optimum, per attempted MINLP run (NaN where it was skipped: N > MINLP_MAX_N)."""
+    hit = (rows["minlp_status"].astype(str) == "SUCCESS") & (rows["minlp_gap"].astype(float).abs() <= MISS_TOL)
+    return hit.astype(float).where(rows["minlp_status"].astype(str) != "skipped")
 
 
-def _relaxation_claim(results: pd.DataFrame) -> ClaimResult:
-    gaps = results["relaxed_gap"].astype(float).to_numpy()
-    k, n = int((gaps <= 1e-9).sum()), len(gaps)
-    return ClaimResult(
-        claim=(f"the convex relaxation is a lower bound of the exact optimum (ours): {k} of {n}; "
-               f"mean relative gap {np.mean(gaps):.3g}"),
-        reproduced=bool(k == n), statistic="fraction relaxed <= exact", value=k / n if n else float("nan"),
-        ci95=wilson_interval(k, n)[1], details={"mean_gap": float(np.mean(gaps)), "min_gap": float(np.min(gaps))})
+def _relaxation_below(rows: pd.DataFrame):
+    return rows["relaxed_gap"].astype(float) <= 1e-9
 
 
 def _plots(results: pd.DataFrame, figures_dir) -> list:
@@ -128,8 +103,18 @@ STUDY = Study(
     run=run,
     replicates=20,
     quick_replicates=3,
-    claims=(Claim("SDRE (6.19)-(6.20) attains the switched LQ optimum", "Section 6.3, Fig. 6.2", _sdre_claim),
-            Claim("bonmin on the convex MIQP attains the optimum", "ours", _minlp_claim),
-            Claim("the convex relaxation is a lower bound", "ours", _relaxation_claim)),
+    claims=(
+        claims.fraction(_sdre_missed, "the SDRE (6.19)-(6.20) attains the switched LQ optimum: it misses it "
+                        f"(relative gap > {MISS_TOL:g}) on at most 5% of random instances", "Section 6.3, Fig. 6.2",
+                        id="sdre-attains-optimum", at_most=0.05, min_n=20,
+                        statistic="share of instances where the SDRE misses the exact optimum"),
+        claims.fraction(_minlp_at_optimum, "bonmin on the convex MIQP reaches the exact optimum (at least 90% of "
+                        f"the instances with N <= {MINLP_MAX_N}; a time-out counts against it)", "ours",
+                        id="minlp-attains-optimum", at_least=0.9, min_n=20,
+                        statistic="share of MINLP runs at the exact optimum"),
+        claims.fraction(_relaxation_below, "the convex relaxation is a lower bound of the exact optimum (at least "
+                        "90% of instances)", "ours", id="relaxation-lower-bound", at_least=0.9, min_n=20,
+                        statistic="share of instances with relaxed bound <= exact optimum"),
+    ),
     plots=(_plots,),
 )

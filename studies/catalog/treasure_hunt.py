@@ -7,8 +7,9 @@ information values (4.8, nats) and the GPR level each target would return, all f
 start at random free poses (IP and PF move them as a team with repulsion (4.15)) and each
 method (IP, RRT, PF, IRD, CD = information cell decomposition; ``methods`` selects; IP, RRT and
 PF always run) drives them for ``horizon`` s on the same scenario (paired comparison). Measured per
-method: N_c (5.1), D (5.3) and eta (5.2). The horizon is a parameter (NOTES: Table 5.2's
-distances cannot be covered in 20 s).
+method: N_c (5.1), D (5.3) and eta (5.2), and the robots' paths (stored beside the row, at
+most ``PATH_POINTS`` points each, for the paths figure). The horizon is a parameter: Table 5.2's
+distances cannot be covered in 20 s (docs/deviations.md).
 """
 from __future__ import annotations
 
@@ -17,9 +18,8 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.solvers.potential.treasure_hunt import METHODS, draw_scenario, run_method
-from sensorplan.studies.claims import t_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
-from sensorplan.studies import plots
+from sensorplan.studies import claims, plots
+from sensorplan.studies.study import Study
 
 CELLS = {  # Table 5.1: (obstacle density, target density) -> (M targets, N obstacles)
     "obs-medium/tgt-low": (15, 17),
@@ -38,38 +38,44 @@ def methods_of(point) -> list[str]:
     return [m for m in METHODS if m in names]
 
 
+PATH_POINTS = 300
+
+
+def scenario_of(point, seed):
+    """The random workspace of one row (a function of the cell and the row's seed only)."""
+    m, n = CELLS[str(point["density"])]
+    return draw_scenario(np.random.default_rng(np.random.SeedSequence(seed).spawn(1 + len(METHODS))[0]), m, n)
+
+
+def _thinned(states: np.ndarray) -> np.ndarray:
+    """The (x, y) columns of a path at no more than ``PATH_POINTS`` evenly spaced samples (both ends kept)."""
+    keep = np.unique(np.linspace(0, len(states) - 1, min(len(states), PATH_POINTS)).round().astype(int))
+    return np.asarray(states, float)[keep, :2].astype(np.float32)
+
+
 def run(point, seed):
     m, n = CELLS[str(point["density"])]
     horizon = float(point["horizon"])
     seeds = np.random.SeedSequence(seed).spawn(1 + len(METHODS))
-    scenario = draw_scenario(np.random.default_rng(seeds[0]), m, n)
-    out = {"n_targets": m, "n_obstacles": n}
+    scenario = scenario_of(point, seed)
+    out, arrays = {"n_targets": m, "n_obstacles": n}, {}
     for method, s in zip(METHODS, seeds[1:]):
         if method not in methods_of(point):
             continue
-        for key, value in run_method(scenario, method, horizon, np.random.default_rng(s)).items():
+        paths = []
+        for key, value in run_method(scenario, method, horizon, np.random.default_rng(s), paths=paths).items():
             out[f"{method}_{key}"] = value
+        arrays.update({f"{method}_path{r}": _thinned(states) for r, states in enumerate(paths) if len(states)})
+    out["arrays"] = arrays
     return out
 
 
-def _versus(metric: str, results: pd.DataFrame) -> list[ClaimResult]:
-    """Per cell and horizon: IP's mean ``metric`` and the paired differences IP - other with
-    95% t intervals; reproduced when both intervals vs RRT and PF lie above 0. IRD and CD
-    (when they ran) are reported in the details with the same statistics."""
-    out = []
-    others = [m for m in METHODS[1:] if f"{m}_{metric}" in results]
-    for (density, horizon), g in results.groupby(["density", "horizon"]):
-        ip_mean, ip_ci = t_interval(g[f"IP_{metric}"])
-        diffs = {other: t_interval(g[f"IP_{metric}"].to_numpy(float) - g[f"{other}_{metric}"].to_numpy(float))
-                 for other in others if g[f"{other}_{metric}"].notna().all()}
-        out.append(ClaimResult(
-            claim=f"{density}, horizon {horizon:g} s: IP's {metric} exceeds RRT's and PF's",
-            reproduced=bool(all(diffs[o][1][0] > 0 for o in ("RRT", "PF"))),
-            statistic=f"mean IP {metric}", value=ip_mean, ci95=ip_ci,
-            details={"workspaces": len(g), **{f"mean_{o}": float(g[f"{o}_{metric}"].mean()) for o in diffs},
-                     **{f"IP_minus_{o}": d for o, (d, _) in diffs.items()},
-                     **{f"IP_minus_{o}_ci95": list(ci) for o, (_, ci) in diffs.items()}}))
-    return out
+def _ip_beats(other: str, metric: str, name: str) -> claims.Claim:
+    return claims.exceeds(f"IP_{metric}", f"{other}_{metric}", f"IP's {name} exceeds {other}'s in every cell "
+                          "(obstacle and target density, horizon)", "Table 5.2",
+                          id=f"ip-beats-{other.lower()}-{metric.lower().replace('_', '')}",
+                          by=("density", "horizon"), family_size=len(CELLS) * 2, min_n=5,
+                          unit="" if metric == "N_c" else "1/m")
 
 
 def plot_table(results: pd.DataFrame, figures_dir) -> list:
@@ -96,31 +102,36 @@ def plot_table(results: pd.DataFrame, figures_dir) -> list:
 
 
 def plot_paths(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 5.4: the three robots' paths of each method that ran (IP and PF at least) on one
-    workspace of the first cell, at the longest horizon."""
-    import matplotlib
+    """Fig. 5.4: the three robots' paths of each method that ran (IP and PF at least) on the first
+    stored workspace of the first cell at the longest horizon, from the row's stored paths; the
+    titles are the row's own metrics."""
+    from pathlib import Path
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from sensorplan.studies.store import load_arrays
 
+    plt = plots.pyplot()
     horizon = float(results["horizon"].max())
-    m, n = CELLS[str(results["density"].iloc[0])]
-    scenario = draw_scenario(np.random.default_rng(0), m, n)
-    methods = [k for k in METHODS if f"{k}_eta" in results] or ["IP", "PF"]
-    fig, axes = plt.subplots(1, len(methods), figsize=(5.2 * len(methods), 5.5), squeeze=False)
+    row = results[(results["density"] == results["density"].iloc[0]) & (results["horizon"] == horizon)].iloc[0]
+    scenario = scenario_of(row, int(row["seed"]))
+    arrays = load_arrays(Path(figures_dir).parent, row["param_hash"])
+    methods = [k for k in METHODS if f"{k}_path0" in arrays]
+    fig, axes = plt.subplots(1, len(methods), figsize=(4.2 * len(methods), 4.6), squeeze=False)
     for ax, method in zip(axes[0], methods):
-        paths = []
-        metrics = run_method(scenario, method, horizon, np.random.default_rng(1), paths=paths)
         for o in scenario.workspace.obstacles:
             ax.fill(*o.exterior.xy, color="k")
         for t, v in zip(scenario.workspace.targets, scenario.workspace.values):
             ax.fill(*t.exterior.xy, color=plt.cm.Reds(0.3 + v / max(scenario.workspace.values.max(), 1e-9) * 0.7))
-        for states in paths:
-            ax.plot(states[:, 0], states[:, 1], lw=1.2)
-            ax.plot(*states[0, :2], "ko", ms=3)
+        for r in range(sum(name.startswith(f"{method}_path") for name in arrays)):
+            states = arrays[f"{method}_path{r}"]
+            ax.plot(states[:, 0], states[:, 1], lw=1.2, label=f"robot {r + 1}")
+            ax.plot(*states[0, :2], "ko", ms=3, label="start" if r == 0 else None)
         ax.set_aspect("equal"); ax.set_xlim(0, scenario.workspace.width); ax.set_ylim(0, scenario.workspace.height)
-        ax.set_title(f"{method}: measured {metrics['measured']}, N_c {metrics['N_c']}, D {metrics['D']:.0f} m",
-                     fontsize=9)
+        ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)")
+        ax.set_title(f"{method}: measured {int(row[f'{method}_measured'])}, N_c {row[f'{method}_N_c']:.3g}, "
+                     f"D {row[f'{method}_D']:.0f} m", fontsize=9)
+    axes[0][0].legend(fontsize=7, loc="upper right", title="black: obstacles\nred: targets (darker = more value)",
+                      title_fontsize=6)
+    fig.suptitle(f"{row['density']}, horizon {horizon:g} s, replicate {int(row['replicate'])}", fontsize=10)
     path = plots.save_figure(fig, figures_dir, "treasure_hunt_paths.png")
     return [path]
 
@@ -133,8 +144,9 @@ STUDY = Study(
     run=run,
     replicates=20,
     quick_replicates=1,
-    claims=(Claim("IP's eta exceeds RRT's and PF's", "Table 5.2", lambda r: _versus("eta", r)),
-            Claim("IP's N_c exceeds RRT's and PF's", "Table 5.2", lambda r: _versus("N_c", r))),
+    claims=(_ip_beats("RRT", "eta", "efficiency eta (5.2)"), _ip_beats("PF", "eta", "efficiency eta (5.2)"),
+            _ip_beats("RRT", "N_c", "classification performance N_c (5.1)"),
+            _ip_beats("PF", "N_c", "classification performance N_c (5.1)")),
     plots=(plot_table, plot_paths),
-    version="5",
+    version="6",
 )

@@ -2,8 +2,9 @@
 
 One target trajectory of section 5.3 (alpha = pi/6, gamma = 2.5 m, dt = 0.2 s,
 ``steps`` steps; the realisation is the grid's ``realisation`` number, so the
-figure does not depend on the engine's seed) is tracked by Algorithm A.1 and
-by the potential tracker on the same target and noise draws. Reported: beta,
+figure, drawn for the first realisation, does not depend on the engine's seed)
+is tracked by Algorithm A.1 and by the potential tracker on the same target
+and noise draws; the claim compares them over the realisations. Reported: beta,
 the first step at which each loses the target for good (no detection in the
 remaining steps, -1 if never), and the EKF's robot and target position errors
 over time with their 2-sigma bands (figure ``visibility_ekf_errors.png``).
@@ -16,8 +17,8 @@ import pandas as pd
 from sensorplan.models.tracking import TrackingParameters
 from sensorplan.solvers.visibility.simulation import Run, simulate
 from sensorplan.solvers.visibility.controllers import optimized_visibility_controller, potential_controller
-from sensorplan.studies.study import Claim, ClaimResult, Study
-from sensorplan.studies import plots
+from sensorplan.studies import claims, plots
+from sensorplan.studies.study import Study
 
 CONTROLLERS = {"opt": optimized_visibility_controller, "pot": potential_controller}
 LABELS = {"opt": "optimized visibility (A.1)", "pot": "potential tracker"}
@@ -48,21 +49,6 @@ def run(point, seed):
     return out
 
 
-def _claim(results: pd.DataFrame) -> list[ClaimResult]:
-    claims = []
-    for _, row in results.iterrows():
-        diff = float(row["beta_opt"] - row["beta_pot"])
-        claims.append(ClaimResult(
-            claim=f"optimized visibility keeps the target in view more than the potential tracker "
-                  f"(realisation {int(row['realisation'])})",
-            reproduced=bool(diff > 0.0),
-            statistic="beta_opt - beta_pot in one realisation (percentage points)",
-            value=diff, ci95=(diff, diff),
-            details={"beta_opt": float(row["beta_opt"]), "beta_pot": float(row["beta_pot"]),
-                     "lost_at_opt": int(row["lost_at_opt"]), "lost_at_pot": int(row["lost_at_pot"])}))
-    return claims
-
-
 def plot_example(results: pd.DataFrame, figures_dir) -> list:
     """Fig. 5.12 (trajectories) and the EKF errors over time, re-simulated from the stored grid point."""
     import matplotlib
@@ -70,8 +56,8 @@ def plot_example(results: pd.DataFrame, figures_dir) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    point = results.iloc[0].to_dict()
-    runs = simulate_both(point)
+    point = results.sort_values("realisation").iloc[0].to_dict()
+    runs = simulate_both(point)  # deterministic in the grid point: the row's own numbers
     dt = TrackingParameters().dt
     paths = []
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
@@ -110,12 +96,13 @@ def plot_example(results: pd.DataFrame, figures_dir) -> list:
 STUDY = Study(
     name="visibility-example",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
-    grid={"alpha": [np.pi / 6], "gamma": [2.5], "steps": [300], "realisation": [0]},
+    grid={"alpha": [np.pi / 6], "gamma": [2.5], "steps": [300], "realisation": list(range(10))},
     quick_grid={"alpha": [np.pi / 6], "gamma": [2.5], "steps": [80], "realisation": [0]},
     run=run,
     replicates=1,
     quick_replicates=1,
-    claims=(Claim("optimized visibility keeps the target in the FOV where the potential tracker loses it",
-                  "Fig. 5.12, Sec. 5.3", _claim),),
+    claims=(claims.exceeds("beta_opt", "beta_pot", "optimized visibility keeps the target in the FOV longer than the "
+                           "potential tracker (paired over realisations)", "Fig. 5.12, Sec. 5.3",
+                           id="opt-visibility-keeps-target", min_n=5, unit="percentage points"),),
     plots=(plot_example,),
 )

@@ -8,8 +8,9 @@ is tracked by three controllers on the *same* target and noise realisation
 epsilon = 1e-3), the potential tracker (5.5)-(5.7) and the information MPC
 (``mpc_horizon`` steps; 0 skips it). beta = detections / steps (%). The claim
 "optimized visibility detects more than the potential tracker" is tested per
-grid cell on the paired differences (mean, t-based 95% CI; reproduced when the
-CI lies above 0); the MPC's beta is reported beside.
+grid cell on the paired differences (a family of 16 cells, Holm-corrected);
+"the MPC detects at least as much as A.1" (at most 2 percentage points less)
+likewise.
 """
 from __future__ import annotations
 
@@ -22,9 +23,9 @@ from sensorplan.models.tracking import TrackingParameters
 from sensorplan.solvers.visibility.simulation import simulate
 from sensorplan.solvers.visibility.controllers import optimized_visibility_controller, potential_controller
 from sensorplan.solvers.visibility.mpc import InformationMPC
+from sensorplan.studies import claims, plots
 from sensorplan.studies.claims import t_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
-from sensorplan.studies import plots
+from sensorplan.studies.study import Study
 
 METHODS = ("opt", "pot", "mpc")
 LABELS = {"opt": "optimized visibility (A.1)", "pot": "potential tracker (5.5)-(5.7)", "mpc": "information MPC"}
@@ -52,56 +53,39 @@ def run(point, seed):
     return out
 
 
-def _cells(results: pd.DataFrame):
-    return results.groupby(["alpha", "gamma"], sort=True)
-
-
-def _opt_beats_potential(results: pd.DataFrame) -> list[ClaimResult]:
-    claims = []
-    for (alpha, gamma), cell in _cells(results):
-        diff, ci = t_interval(cell["beta_opt"] - cell["beta_pot"])
-        details = {"alpha": float(alpha), "gamma": float(gamma), "runs": int(len(cell))}
-        for name in METHODS:
-            details[f"beta_{name}"], details[f"beta_{name}_ci95"] = t_interval(cell[f"beta_{name}"])
-        claims.append(ClaimResult(
-            claim=f"optimized visibility detects more than the potential tracker (alpha={alpha:.4f}, gamma={gamma:g})",
-            reproduced=bool(ci[0] > 0.0),
-            statistic="mean paired difference beta_opt - beta_pot (percentage points), t 95% CI",
-            value=diff, ci95=ci, details=details))
-    return claims
-
-
-def _mpc_vs_a1(results: pd.DataFrame) -> list[ClaimResult]:
-    claims = []
-    for (alpha, gamma), cell in _cells(results):
-        diff, ci = t_interval(cell["beta_mpc"] - cell["beta_opt"])
-        claims.append(ClaimResult(
-            claim=f"information MPC detects at least as much as Algorithm A.1 (alpha={alpha:.4f}, gamma={gamma:g})",
-            reproduced=bool(np.isfinite(ci[1]) and ci[1] >= 0.0),
-            statistic="mean paired difference beta_mpc - beta_opt (percentage points), t 95% CI",
-            value=diff, ci95=ci, details={"alpha": float(alpha), "gamma": float(gamma), "runs": int(len(cell))}))
-    return claims
-
-
 def _slice_plot(ax, results, axis, fixed_name, fixed_value):
     cell = results[np.isclose(results[fixed_name], fixed_value)]
     if cell.empty:
         fixed_value = results[fixed_name].iloc[0]
         cell = results[np.isclose(results[fixed_name], fixed_value)]
+    values = np.sort(cell[axis].unique())
     for index, (name, marker) in enumerate(zip(METHODS, "osd")):
-        g = cell.groupby(axis)[f"beta_{name}"]
-        if not np.isfinite(g.mean()).any():
+        stats = [t_interval(cell.loc[np.isclose(cell[axis], v), f"beta_{name}"]) for v in values]
+        means = np.array([m for m, _ in stats])
+        if not np.isfinite(means).any():
             continue
-        x = g.mean().index.to_numpy(float) * (1.0 + 0.015 * (index - 1))  # dodge overlapping markers
-        ax.errorbar(x, g.mean().to_numpy(), yerr=g.std(ddof=1).fillna(0).to_numpy(), marker=marker,
-                    capsize=3, label=LABELS[name])
+        low = np.array([m - lo if np.isfinite(lo) else 0.0 for m, (lo, _) in stats])
+        high = np.array([hi - m if np.isfinite(hi) else 0.0 for m, (_, hi) in stats])
+        # dodge the markers sideways by a fraction of a slot, on evenly spaced slots
+        ax.errorbar(np.arange(len(values)) + 0.12 * (index - 1), means, yerr=[low, high], marker=marker,
+                    capsize=3, ls="-", label=LABELS[name])
+    ax.set_xticks(np.arange(len(values)), [_tick(axis, v) for v in values])
     ax.set_ylabel("detection percentage beta (%)")
-    ax.set_title(f"{fixed_name} = {fixed_value:.3g}")
+    ax.set_title(f"{fixed_name} = {_tick(fixed_name, fixed_value)}; mean and 95% t interval", fontsize=9)
+    ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
 
 
+def _tick(axis: str, value: float) -> str:
+    """Opening angles as fractions of pi, radii in metres."""
+    if axis == "alpha":
+        ratio = math.pi / float(value)
+        return f"pi/{ratio:.0f}" if abs(ratio - round(ratio)) < 1e-6 else f"{float(value):.3g}"
+    return f"{float(value):g} m"
+
+
 def plot_sweep(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 5.13: beta (mean +- one standard deviation) vs alpha at gamma = 2.5 and vs gamma at alpha = pi/6."""
+    """Fig. 5.13: beta (mean, 95% t interval) vs alpha at gamma = 2.5 and vs gamma at alpha = pi/6."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -126,9 +110,14 @@ STUDY = Study(
     replicates=10,
     quick_replicates=2,
     claims=(
-        Claim("optimized visibility detects more than the potential tracker, at every alpha and gamma",
-              "Fig. 5.13, Sec. 5.3", _opt_beats_potential),
-        Claim("the receding-horizon information MPC detects at least as much as Algorithm A.1", "ours", _mpc_vs_a1),
+        claims.exceeds("beta_opt", "beta_pot", "optimized visibility (A.1) detects more than the potential tracker, "
+                       "at every opening angle alpha and radius gamma", "Fig. 5.13, Sec. 5.3",
+                       id="opt-visibility-beats-potential", by=("alpha", "gamma"), family_size=16, min_n=5,
+                       unit="percentage points"),
+        claims.exceeds("beta_mpc", "beta_opt", "the receding-horizon information MPC detects at least as much as "
+                       "Algorithm A.1 (at most 2 percentage points less), at every alpha and gamma", "ours",
+                       id="mpc-not-worse-than-a1", margin=-2.0, by=("alpha", "gamma"), family_size=16, min_n=5,
+                       unit="percentage points"),
     ),
     plots=(plot_sweep,),
 )

@@ -6,7 +6,8 @@ import pandas as pd
 import pytest
 
 from sensorplan.studies.catalog import ip_narrow_passage, ip_ocp_ratio, ip_roadmap, ip_stability
-from sensorplan.studies.study import ClaimResult, Study
+from sensorplan.studies.claims import ClaimResult
+from sensorplan.studies.study import Study
 
 
 def quick_table(study: Study, replicates=None):
@@ -20,13 +21,10 @@ def quick_table(study: Study, replicates=None):
 
 
 def claims_of(study, table):
-    out = []
-    for claim in study.claims:
-        res = claim.evaluate(table)
-        out += res if isinstance(res, list) else [res]
+    out = [result for claim in study.claims for result in claim.evaluate(table)]
     assert out and all(isinstance(c, ClaimResult) for c in out)
     for c in out:
-        assert isinstance(c.reproduced, bool) and len(c.ci95) == 2
+        assert c.verdict in ("reproduced", "refuted", "inconclusive") and len(c.ci95) == 2
     return out
 
 
@@ -38,7 +36,8 @@ def test_quick_study_runs_and_plots(module, tmp_path):
         study.run(dict(zip(study.quick_grid, [v[0] for v in study.quick_grid.values()])), 100) \
         if module is not ip_roadmap else True
     claims = claims_of(study, table)
-    assert all(math.isfinite(c.value) for c in claims)
+    assert all(math.isfinite(c.value) for c in claims if not c.family and c.id.count("/") == 0
+               and "cells" not in c.details)
     if module is ip_roadmap:
         return  # its figure re-runs an escape: see the slow test below
     paths = [p for plot in study.plots for p in plot(table, tmp_path)]
@@ -51,7 +50,6 @@ def test_roadmap_figure(tmp_path):
     assert ip_roadmap.plot_roadmap(table, tmp_path)[0].exists()
 
 
-def test_stability_claims_hold_at_quick_size():
+def test_stability_claims_hold_in_every_quick_run():
     table = quick_table(ip_stability.STUDY)
-    success, lyapunov = (ip_stability._success(table), ip_stability._lyapunov(table))
-    assert all(c.reproduced for c in success + lyapunov)
+    assert ip_stability._measures(table).all() and ip_stability._lyapunov_ok(table).all()

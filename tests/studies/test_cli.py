@@ -5,6 +5,7 @@ import json
 import pytest
 
 from sensorplan.studies import cli as main_cli
+from sensorplan.studies.format import plain
 
 BAD_TOML = "[grid\nomega = [1]\n"
 
@@ -88,7 +89,8 @@ def test_list_run_report_and_reproduce_quick(cli, tmp_path):
     assert result["rows_ok"] == result["rows_planned"] == 6
     summary = json.loads((out / "summary.json").read_text())
     for claim in summary["claims"]:
-        assert {"claim", "reproduced", "statistic", "value", "ci95"} <= set(claim)
+        assert {"id", "claim", "verdict", "reproduced", "statistic", "value", "ci95"} <= set(claim)
+        assert claim["reproduced"] == (claim["verdict"] == "reproduced")
     assert all((out / p).stat().st_size > 1000 for p in summary["figures"]) and len(summary["figures"]) == 2
     assert (out / "results.csv").exists() and (out / "results.parquet").exists()
 
@@ -130,13 +132,47 @@ def _check_reproduce(cli, everything, *extra):
     assert "demo" in [s["study"] for s in payload["studies"]]
     for name in payload["not_implemented"]:
         assert name in page
-    assert "Not implemented yet" in page and "Package versions" in page and "wall time" in page
+    assert "Package versions" in page and "wall time" in page
     for study in payload["studies"]:
         for claim in study["claims"]:
-            assert html.escape(claim["claim"]) in page
+            if not claim["family"]:
+                assert html.escape(plain(claim["claim"])) in page
         for figure in study["figures"]:
-            assert f"{study['study']}/{figure}" in page and (everything / study["study"] / figure).is_file()
+            assert (everything / study["study"] / figure).is_file()
+    # one self-contained file: figures embedded, no reST markup, no links to other files
+    figures = sum(len(s["figures"]) for s in payload["studies"])
+    assert page.count('src="data:image/png;base64,') == figures and 'src="' not in page.replace(
+        'src="data:image/png;base64,', "")
+    assert "``" not in page and ":mod:" not in page and ":func:" not in page and "e-17" not in page
     return payload
+
+
+FAILING_STUDY = """
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
+
+
+def run(point, seed):
+    if point["x"] == 2:
+        raise RuntimeError("the method broke at x = 2")
+    return {"y": float(point["x"])}
+
+
+STUDY = Study(name="breaks", description="fails at one point", grid={"x": [1, 2, 3]}, quick_grid={"x": [1, 2, 3]},
+              run=run, claims=(claims.mean("y", "y is positive", "ours", id="y-positive", above=0.0, min_n=2),))
+"""
+
+
+def test_a_sweep_with_failed_rows_exits_4_and_names_them(tmp_path, capfd):
+    study = tmp_path / "breaks.py"
+    study.write_text(FAILING_STUDY)
+    code = main_cli.main(["study", "run", str(study), "--out", str(tmp_path / "o"), "--quiet", "--json"])
+    captured = capfd.readouterr()
+    assert code == 4
+    assert "1 rows failed" in captured.err and '{"x":2}' in captured.err and "the method broke" in captured.err
+    result = json.loads(captured.out)
+    assert result["rows_failed"] == 1 and result["rows_ok"] == 2
+    assert "4 a sweep" in " ".join(main_cli.build_parser().format_help().split())
 
 
 def test_strict_exits_1_when_a_claim_is_not_reproduced(toy_path, tmp_path, capfd):

@@ -44,10 +44,11 @@ STUDY = Study(
     replicates=2,
     quick_replicates=2,
     claims=(
-        claims.mean("noise", "the noise has mean zero (CI below 10)", "ours", below=10.0),
+        claims.mean("noise", "the noise has mean zero (CI below 10)", "ours", id="toy-noise", below=10.0, min_n=2),
         claims.exceeds(("energy", {"damping": 0.1}), ("energy", {"damping": 0.5}),
-                       "less damping keeps more energy", "ours"),
-        claims.fraction("decayed", "every amplitude stays below 1", "ours", at_least=0.5),
+                       "less damping keeps more energy", "ours", id="toy-damping", min_n=2),
+        claims.fraction("decayed", "most amplitudes stay below 1", "ours", id="toy-decayed", at_least=0.5,
+                        min_n=2),
     ),
     plots=(plots.mean_ci("omega", "energy", hue="damping"),),
 )

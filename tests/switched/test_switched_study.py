@@ -19,7 +19,7 @@ def test_claims_and_plots(tmp_path):
     rows = [dict(STUDY.run({"horizon": h, "n_states": 2}, s), horizon=h) for h in (5, 12) for s in range(2)]
     results = pd.DataFrame(rows)
     for claim in STUDY.claims:
-        result = claim.evaluate(results)
-        assert isinstance(result.reproduced, bool) and np.isfinite(result.value)
+        (result,) = claim.evaluate(results)
+        assert result.verdict == "inconclusive" and np.isfinite(result.value)  # 4 instances: below the minimum n
     paths = STUDY.plots[0](results, tmp_path)
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)

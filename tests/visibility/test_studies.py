@@ -25,22 +25,21 @@ def test_sweep_quick_grid_claims_and_figure(tmp_path):
     again = study.run(dict(results.iloc[0][list(study.quick_grid)]), int(results.iloc[0]["seed"]))
     assert again["beta_opt"] == results.iloc[0]["beta_opt"] and again["beta_mpc"] == results.iloc[0]["beta_mpc"]
     for claim in study.claims:
-        verdicts = claim.evaluate(results)
-        assert len(verdicts) == 1
-        v = verdicts[0]
-        assert v.ci95[0] <= v.value <= v.ci95[1] and isinstance(v.reproduced, bool)
-        assert "alpha" in v.details
+        family, cell = claim.evaluate(results)
+        assert cell.ci95[0] <= cell.value <= cell.ci95[1] and cell.verdict == "inconclusive"  # n below minimum
+        assert cell.details["cell"]["gamma"] == 2.5 and family.verdict == "inconclusive"
     paths = study.plots[0](results, tmp_path)
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
 
 
 def test_claim_verdict_follows_the_paired_ci():
     base = {"alpha": 0.5, "gamma": 2.5, "beta_mpc": 50.0}
-    better = pd.DataFrame([{**base, "beta_opt": 60 + d, "beta_pot": 40 + d} for d in (0, 1, 2, 3)])
-    worse = pd.DataFrame([{**base, "beta_opt": 40 + d, "beta_pot": 45 - d} for d in (0, 3, 1, 2)])
+    better = pd.DataFrame([{**base, "beta_opt": 60 + d, "beta_pot": 40 + d % 2} for d in range(6)])
+    worse = pd.DataFrame([{**base, "beta_opt": 40 + d, "beta_pot": 45 + d % 2} for d in range(6)])
     claim = visibility_sweep.STUDY.claims[0]
-    assert claim.evaluate(better)[0].reproduced
-    assert not claim.evaluate(worse)[0].reproduced
+    assert claim.evaluate(better)[1].verdict == "reproduced"
+    assert claim.evaluate(worse)[1].verdict == "refuted"
+    assert claim.evaluate(better)[0].verdict == "inconclusive"  # one of the 16 cells of Fig. 5.13
 
 
 def test_example_quick_run_and_figures(tmp_path):

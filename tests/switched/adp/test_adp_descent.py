@@ -97,9 +97,8 @@ def test_study_sensor_rows_and_claim():
     assert row["final_gap"] >= -1e-6  # bonmin's cost is the reference optimum
     frame = pd.DataFrame([{**point, **{k: v for k, v in row.items() if k != "arrays"}},
                           {**point, "learning_rate": 50.0, "skipped": True}])
-    claim = study.claim_nonlinear(frame)
-    assert claim.details["n_seeds"] == 1
-    assert claim.reproduced == (row["final_gap"] <= 0.02)
+    flags = study._sensor_within_two_percent(frame)
+    assert flags.iloc[0] == (row["final_gap"] <= 0.02) and pd.isna(flags.iloc[1])  # the skipped row is not a seed
 
 
 def test_bad_descent_options_raise_input_error():
