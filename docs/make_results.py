@@ -51,14 +51,15 @@ def run_seed(seed: int, work: str) -> None:
 
 
 def summarize_seed(seed: int, work: str) -> dict:
-    """Judge every study's claims over its stored rows at seed offset ``seed``; summaries by study."""
+    """Judge every study's claims over its stored rows at seed offset ``seed`` (figures at the first seed
+    only); summaries by study."""
     from sensorplan.studies import engine, report
 
     summaries = {}
     for name, plan in plans(seed).items():
         out = Path(work) / f"seed-{seed}" / name
         frame, wall = engine.stored_rows(plan, out)
-        summary = report.summarize(plan.study, plan.describe(), frame, wall, out)
+        summary = report.summarize(plan.study, plan.describe(), frame, wall, out, figures=seed == SEEDS[0])
         config = size_file(name)
         summaries[name] = {**summary, "size": "reduced" if config else "full",
                            "size_file": str(config.relative_to(ROOT)) if config else None, "out": str(out)}

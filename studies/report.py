@@ -89,12 +89,13 @@ def make_figures(study: Study, finished: pd.DataFrame, folder: Path) -> tuple[li
     return paths, errors
 
 
-def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float | None, out: Path) -> dict:
-    """Evaluate claims, draw figures and write ``out/summary.json``; returns the summary."""
+def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float | None, out: Path,
+              figures: bool = True) -> dict:
+    """Evaluate claims, draw figures (unless ``figures=False``) and write ``out/summary.json``; returns the summary."""
     finished = frame[frame["status"] == "ok"].reset_index(drop=True) if len(frame) else frame
     failed = frame[frame["status"] == "failed"] if len(frame) else frame
     claims = evaluate_claims(study, frame)
-    figures, figure_errors = make_figures(study, finished, out / "figures")
+    figures, figure_errors = make_figures(study, finished, out / "figures") if figures else ([], [])
     summary = clean({
         "study": study.name, "description": study.description, "version": study.version,
         "quick": plan.get("quick"), "grid": plan.get("grid"), "points": plan.get("points"),

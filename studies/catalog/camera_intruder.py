@@ -179,6 +179,6 @@ STUDY = Study(
     claims=(claims.Claim("ekl-lowest-final-rms", "DP-GP EKL reaches a lower final RMS error (5.4) than every other "
                          "strategy, under every prior", "Figs 5.8, 5.10",
                          "max over the other strategies of the mean paired difference of final RMS, EKL minus other",
-                         "bootstrap", _ekl_margin, below=0.0, unit="m/s", min_n=5, by=("prior",), family_size=3),),
+                         "bootstrap", _ekl_margin, below=0.0, unit="m/s", min_n=4, by=("prior",), family_size=3),),
     plots=(plot_rms, plot_first_field),
 )

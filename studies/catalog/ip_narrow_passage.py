@@ -102,10 +102,10 @@ STUDY = Study(
     name="ip-narrow-passage",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
     grid={"gap": [4.0, 5.0, 6.0, 8.0], "rule": list(RULES)},
-    quick_grid={"gap": [6.0], "rule": ["yield"]},
+    quick_grid={"gap": [6.0], "rule": list(RULES)},
     run=run,
     replicates=20,
-    quick_replicates=1,
+    quick_replicates=16,
     claims=(_passes("yield", "with the right-of-way rule"), _passes("printed", "with the printed symmetric barrier")),
     plots=(plot_paths,),
 )

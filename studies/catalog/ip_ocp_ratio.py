@@ -55,7 +55,7 @@ STUDY = Study(
     quick_grid={"start_distance": [8.0]},
     run=run,
     replicates=10,
-    quick_replicates=2,
+    quick_replicates=10,
     claims=(claims.mean("time_ratio", "the IP controller is slower than the minimum-time OCP (mean time ratio "
                         "IP/OCP above 1; a sanity check of both)", "ours", id="ip-slower-than-ocp", above=1.0,
                         min_n=10, unit="ratio"),),

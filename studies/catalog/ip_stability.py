@@ -107,7 +107,7 @@ STUDY = Study(
     quick_grid={"bounds": ["5.1", "none"], "start_distance": [8.0]},
     run=run,
     replicates=20,
-    quick_replicates=2,
+    quick_replicates=60,  # 120 cheap rows: enough to decide the 90% claims and their family
     claims=(
         claims.fraction(_measures, "the switched controller reaches the cylinder, keeps it and turns to beta (a "
                         "measurement) from at least 90% of starts, with and without the bounds of 5.1", "Fig. 5.2",

@@ -99,10 +99,10 @@ STUDY = Study(
     name="mc-variance",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
     grid={"particles": [10, 20, 50, 100, 200, 500, 1000], "repeats": [400]},
-    quick_grid={"particles": [10, 40, 160], "repeats": [30]},
+    quick_grid={"particles": [10, 40, 160], "repeats": [100]},
     run=run,
     replicates=5,
-    quick_replicates=1,
+    quick_replicates=4,
     claims=(claims.Claim("mc-variance-one-over-s", "the Monte Carlo EKL estimator's variance is proportional to 1/S: "
                          "the log-log slope of its variance against S lies within -1 +- 0.1", "Theorem 1, Sec. 4.5.2",
                          "OLS slope of log variance on log S", "ols-slope", _loglog_slope, above=-1.1, below=-0.9,

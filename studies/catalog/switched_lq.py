@@ -99,10 +99,10 @@ STUDY = Study(
                  "dissertation's SDRE (6.19)-(6.20), bonmin on the convex MIQP and its relaxation to the exact "
                  "switched-Riccati optimum, and the solve time of each."),
     grid={"horizon": [5, 10, 20, 30], "n_states": [2]},  # N = 40 has instances with sets of thousands
-    quick_grid={"horizon": [5, 20], "n_states": [2]},
+    quick_grid={"horizon": [20], "n_states": [2]},  # no MINLP (N > MINLP_MAX_N): seconds
     run=run,
     replicates=20,
-    quick_replicates=3,
+    quick_replicates=20,
     claims=(
         claims.fraction(_sdre_missed, "the SDRE (6.19)-(6.20) attains the switched LQ optimum: it misses it "
                         f"(relative gap > {MISS_TOL:g}) on at most 5% of random instances", "Section 6.3, Fig. 6.2",
