@@ -29,7 +29,8 @@ def render() -> str:
     parts = ["# Command-line reference", "",
              "Generated from the parser by `python docs/make_cli_reference.py`; do not edit by hand.",
              "Exit codes: 0 success; 1 a check failed (or a claim, with `--strict`); 2 bad input or usage",
-             "(one line on stderr naming the field); 3 a solver failed (its status in the message or JSON).", ""]
+             "(one line on stderr naming the field); 3 a solver failed (its status in the message or JSON);",
+             "4 a sweep finished with failed rows (each named on stderr and in `summary.json`).", ""]
     for parser in _subcommands(build_parser()):
         parts += [f"## `{parser.prog}`", "", "```text", parser.format_help().rstrip(), "```", ""]
     return "\n".join(parts)
