@@ -145,7 +145,7 @@ def results_page(store: Path) -> str:
                    f"{sum(1 for c in s['claims'] if not c.get('family'))} |")
     for name, s in data["summaries"].items():
         out += ["", f"## {name}", "", plain(s.get("description", "")), "",
-                f"Grid: " + "; ".join(f"{k} = {', '.join(number(v) for v in vs)}" for k, vs in s["grid"].items())
+                "Grid: " + "; ".join(f"{k} = {', '.join(number(v) for v in vs)}" for k, vs in s["grid"].items())
                 + f"; {s['replicates']} replicates ({s['rows_planned']} rows per seed).", "",
                 "| claim | source | verdict | estimate [95% CI] | margin | interval | detectable effect | failed rows |",
                 "|---|---|---|---|---|---|---|---|"]

@@ -59,25 +59,32 @@ def run(point, seed):
 
 
 def plot_map(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 5.7, recomputed for the first row's settings (seed 0)."""
-    import matplotlib
+    """Fig. 5.7: the stored EKL map of the first row, with that row's training trajectories."""
+    from pathlib import Path
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from sensorplan.studies.store import load_arrays
 
+    plt = plots.pyplot()
     row = results.iloc[0]
-    gibbs = GibbsSettings(burn_in=int(row["gibbs_burn_in"]), samples=int(row["gibbs_samples"]),
-                          thinning=int(row["gibbs_thinning"]))
-    gx, gy, grid, tracks, fields, _ = ekl_map(str(row["prior"]), 0, int(row["resolution"]), gibbs)
+    grid = load_arrays(Path(figures_dir).parent, row["param_hash"])["ekl_map"]
+    x0, x1, y0, y1 = WORKSPACE
+    gx, gy = np.linspace(x0, x1, grid.shape[0]), np.linspace(y0, y1, grid.shape[1])
+    world = np.random.default_rng(np.random.SeedSequence(int(row["seed"])).spawn(2)[0])
+    tracks, fields = prior_tracks(str(row["prior"]), world, return_fields=True)  # the row's own training set
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     im = ax.pcolormesh(gx, gy, grid.T, shading="auto", cmap="viridis")
     fig.colorbar(im, ax=ax, label="DP-GP expected KL [nats]")
+    labelled = set()
     for t, f in zip(tracks, fields):
-        ax.plot(t.positions[:, 0], t.positions[:, 1], "r-" if f == 0 else "w-", lw=0.8)
-    ax.plot(INTEREST_POINTS[:, 0], INTEREST_POINTS[:, 1], "y.", ms=8)
+        name = "f1 training trajectories" if f == 0 else "other fields' trajectories"
+        ax.plot(t.positions[:, 0], t.positions[:, 1], "r-" if f == 0 else "w-", lw=0.8,
+                label=None if name in labelled else name)
+        labelled.add(name)
+    ax.plot(INTEREST_POINTS[:, 0], INTEREST_POINTS[:, 1], "y.", ms=8, label="points of interest")
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.6)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"EKL map at k = 1 ({row['prior']}); red: f1 training trajectories")
+    ax.set_title(f"EKL map at zoom level 1 ({row['prior']} prior, replicate {int(row['replicate'])})", fontsize=9)
     path = plots.save_figure(fig, figures_dir, "camera_ekl_map.png")
     return [path]
 

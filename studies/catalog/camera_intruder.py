@@ -20,7 +20,6 @@ from sensorplan.solvers.camera.strategies import STRATEGIES
 from sensorplan.solvers.camera.dpgp import GibbsSettings
 from sensorplan.studies.blas import single_threaded_blas
 from sensorplan.studies import claims
-from sensorplan.studies.claims import bootstrap_interval
 from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
@@ -123,7 +122,7 @@ def _curves(results: pd.DataFrame, strategy: str, steps: int):
 
 
 def plot_rms(results: pd.DataFrame, figures_dir) -> list:
-    """Figs 5.8, 5.10: mean and std of the RMS error over time, per prior."""
+    """Figs 5.8, 5.10: mean RMS error over time with its 95% t interval, per prior."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -138,11 +137,13 @@ def plot_rms(results: pd.DataFrame, figures_dir) -> list:
             if f"{strategy}_rms_curve" not in df and f"{strategy}_rms" not in df:
                 continue
             grid, c = _curves(df, strategy, steps)
-            ax.errorbar(grid, c.mean(axis=0), yerr=c.std(axis=0), marker=marker, markevery=max(1, steps // 8),
+            stats = [claims.t_interval(c[:, j]) for j in range(c.shape[1])]
+            half = np.array([(hi - lo) / 2 if np.isfinite(lo) else 0.0 for _, (lo, hi) in stats])
+            ax.errorbar(grid, c.mean(axis=0), yerr=half, marker=marker, markevery=max(1, steps // 8),
                         errorevery=max(1, steps // 8), capsize=2, label=strategy)
         ax.set_xlabel("time step k")
         ax.set_ylabel("velocity RMS error (5.4) [m/s]")
-        ax.set_title(f"RMS error given {prior}")
+        ax.set_title(f"RMS error given {prior}: mean and 95% t interval over {len(df)} missions", fontsize=9)
         ax.legend()
         path = plots.save_figure(fig, figures_dir, f"camera_intruder_rms_{prior}.png")
         paths.append(path)

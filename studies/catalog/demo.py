@@ -69,10 +69,11 @@ def plot_paths(results, folder: Path) -> list:
     fig, axes = plt.subplots(1, max(1, len(cells)), figsize=(4.2 * max(1, len(cells)), 4), squeeze=False,
                              constrained_layout=True)
     for ax, (v_max, w_max) in zip(axes[0], cells):
-        for row in results[(results.v_max == v_max) & (results.w_max_deg == w_max)].itertuples():
+        for k, row in enumerate(results[(results.v_max == v_max) & (results.w_max_deg == w_max)].itertuples()):
             x = load_arrays(Path(folder).parent, row.param_hash)["x"]
-            ax.plot(x[:, 0], x[:, 1], lw=1.2)
-            ax.plot(row.goal_x, row.goal_y, "k.", ms=4)
+            ax.plot(x[:, 0], x[:, 1], lw=1.2, label="minimum-time paths" if k == 0 else None)
+            ax.plot(row.goal_x, row.goal_y, "k.", ms=4, label="goal positions" if k == 0 else None)
+        ax.legend(fontsize="x-small", loc="upper left")
         ax.set_title(f"v_max = {v_max} m/s, w_max = {w_max} deg/s", fontsize="small")
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")

@@ -17,7 +17,7 @@ import pandas as pd
 from sensorplan.models.geometry import Robot, in_c_target
 from sensorplan.models.potential import PotentialParameters
 from sensorplan.solvers.potential.controller import (
-    Bounds, ClosedLoop, Gains, closed_loop, goals_from, simulate)
+    Bounds, ClosedLoop, closed_loop, goals_from, simulate)
 from sensorplan.solvers.potential.scenarios import single_target, start_around
 from sensorplan.studies import claims
 from sensorplan.studies.study import Study

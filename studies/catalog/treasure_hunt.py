@@ -87,15 +87,18 @@ def plot_table(results: pd.DataFrame, figures_dir) -> list:
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     groups = results.groupby(["density", "horizon"])
-    labels = [f"{d}\n{h:g} s" for d, h in groups.groups]
+    labels = [f"{d.replace('obs-', 'obstacles ').replace('/tgt-', ', targets ')}, {h:g} s" for d, h in groups.groups]
     present = [m for m in METHODS if f"{m}_eta" in results]
     width = 0.8 / len(present)
-    for ax, metric in zip(axes, ("eta", "N_c", "D")):
+    for ax, metric, unit in zip(axes, ("eta", "N_c", "D"), ("eta (5.2)", "N_c (5.1)", "D (5.3), m")):
         for k, method in enumerate(present):
-            means = groups[f"{method}_{metric}"].mean().to_numpy()
-            ax.bar(np.arange(len(means)) + width * (k - (len(present) - 1) / 2), means, width, label=method)
-        ax.set_xticks(np.arange(len(labels)), labels, fontsize=6, rotation=30)
-        ax.set_title(metric)
+            stats = [claims.t_interval(g[f"{method}_{metric}"]) for _, g in groups]
+            means = np.array([m for m, _ in stats])
+            errors = np.array([[m - lo, hi - m] if np.isfinite(lo) else [0.0, 0.0] for m, (lo, hi) in stats]).T
+            ax.bar(np.arange(len(means)) + width * (k - (len(present) - 1) / 2), means, width, yerr=errors,
+                   capsize=2, label=method)
+        ax.set_xticks(np.arange(len(labels)), labels, fontsize=7, rotation=35, ha="right")
+        ax.set_title(f"{unit}: mean and 95% t interval", fontsize=9)
     axes[0].legend()
     path = plots.save_figure(fig, figures_dir, "treasure_hunt_table.png")
     return [path]
