@@ -132,8 +132,12 @@ def plot_paths(results: pd.DataFrame, figures_dir) -> list:
         ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)")
         ax.set_title(f"{method}: measured {int(row[f'{method}_measured'])}, N_c {row[f'{method}_N_c']:.3g}, "
                      f"D {row[f'{method}_D']:.0f} m", fontsize=9)
-    axes[0][0].legend(fontsize=7, loc="upper right", title="black: obstacles\nred: targets (darker = more value)",
-                      title_fontsize=6)
+    from matplotlib.patches import Patch
+
+    handles, names = axes[0][0].get_legend_handles_labels()
+    handles += [Patch(color="k"), Patch(color=plt.cm.Reds(0.8))]
+    names += ["obstacle", "target (darker: higher value)"]
+    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8, bbox_to_anchor=(0.5, -0.04))
     fig.suptitle(f"{row['density']}, horizon {horizon:g} s, replicate {int(row['replicate'])}", fontsize=10)
     path = plots.save_figure(fig, figures_dir, "treasure_hunt_paths.png")
     return [path]

@@ -71,6 +71,7 @@ def _slice_plot(ax, results, axis, fixed_name, fixed_value):
                     capsize=3, ls="-", label=LABELS[name])
     ax.set_xticks(np.arange(len(values)), [_tick(axis, v) for v in values])
     ax.set_ylabel("detection percentage beta (%)")
+    ax.set_ylim(-5, 105)  # a percentage (small samples give intervals beyond it)
     ax.set_title(f"{fixed_name} = {_tick(fixed_name, fixed_value)}; mean and 95% t interval", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
