@@ -77,23 +77,28 @@ def _passes(rule: str, text: str) -> claims.Claim:
 
 
 def plot_paths(results: pd.DataFrame, figures_dir) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Fig. 5.1: the first stored run at the narrowest gap (right-of-way rule if it ran), recomputed
+    from that row's point and seed (the same numbers as the row)."""
+    plt = plots.pyplot()
     gap = float(sorted(results["gap"].unique())[0])
-    ws, trs = simulate_point({"gap": gap, "rule": "yield"}, 0)
+    rows = results[results["gap"] == gap]
+    rows = rows[rows["rule"] == "yield"] if "rule" in rows and (rows["rule"] == "yield").any() else rows
+    row = rows.iloc[0]
+    ws, trs = simulate_point(row, int(row["seed"]))
     fig, ax = plt.subplots(figsize=(8, 4))
     for o in ws.obstacles:
         ax.fill(*o.exterior.xy, color="k")
     for t in ws.targets:
         ax.fill(*t.exterior.xy, color="r")
-    for tr, c in zip(trs, ("b", "g")):
-        ax.plot(tr.chi[:, 0], tr.chi[:, 1], c=c)
+    for k, (tr, c) in enumerate(zip(trs, ("b", "g"))):
+        ax.plot(tr.chi[:, 0], tr.chi[:, 1], c=c, label=f"robot {k + 1} (assigned T{k + 1})")
         ax.plot(*tr.chi[0, :2], c + "o")
     ax.set_aspect("equal"); ax.set_xlim(0, ws.width); ax.set_ylim(0, ws.height)
-    ax.set_title(f"two robots, passage {gap} m (robot 2 yields)")
+    ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(f"passage {gap:g} m, rule {row['rule']}, replicate {int(row['replicate'])}: both measured "
+                 f"{bool(row['both_measured'])}, closest approach {row['robot_clearance']:.2f} m (black: walls, "
+                 "red: targets)", fontsize=8)
     path = plots.save_figure(fig, figures_dir, "ip_narrow_passage.png")
     return [path]
 

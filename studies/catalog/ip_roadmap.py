@@ -158,15 +158,14 @@ def _scenes(results: pd.DataFrame):
 
 
 def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 5.3: potential contours, milestones, roadmap edges and the escape path (one seed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Fig. 5.3: potential contours, milestones, roadmap edges and the escape path of the first stored
+    trial of the Fig. 5.3 scene, recomputed from its seed (the same escape as the row)."""
+    plt = plots.pyplot()
     ws, loop, tr = trapped_state("concave")
-    rng = np.random.default_rng(0)
-    _, _, res = escape_until_measured(loop, ws, tr.chi[-1], rng, n_milestones=int(results["n_milestones"].iloc[0]))
+    row = results[results["scene"] == "concave"].iloc[0]
+    rng = np.random.default_rng(np.random.SeedSequence(int(row["seed"])).spawn(2)[0])
+    target, _, res = escape_until_measured(loop, ws, tr.chi[-1], rng, n_milestones=int(row["n_milestones"]),
+                                           half_width=HALF_WIDTH)
     last = res[-1]
     grid = milestone_pdf(loop, ws, tr.chi[-1], HALF_WIDTH)
     fig, ax = plt.subplots(figsize=(6, 6))
@@ -176,13 +175,18 @@ def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
         ax.fill(*o.exterior.xy, color="k")
     for t in ws.targets:
         ax.fill(*t.exterior.xy, color="r")
-    for (a, b), piece in last.roadmap.edges.items():
-        ax.plot(piece.chi[:, 0], piece.chi[:, 1], c="w", lw=0.6)
-    ax.plot(last.roadmap.milestones[:, 0], last.roadmap.milestones[:, 1], "wo", ms=4, mfc="none")
+    for k, piece in enumerate(last.roadmap.edges.values()):
+        ax.plot(piece.chi[:, 0], piece.chi[:, 1], c="w", lw=0.6, label="roadmap edges" if k == 0 else None)
+    ax.plot(last.roadmap.milestones[:, 0], last.roadmap.milestones[:, 1], "wo", ms=4, mfc="none",
+            label="milestones")
     ax.plot(last.path_states[:, 0], last.path_states[:, 1], "m-", lw=2, label="escape path")
     ax.plot(last.final.chi[:, 0], last.final.chi[:, 1], "c-", lw=2, label="IP after escape")
     ax.plot(*tr.chi[:, :2].T, "y-", label="trapped IP run")
-    ax.set_xlim(0, ws.width); ax.set_ylim(0, ws.height); ax.set_aspect("equal"); ax.legend(loc="lower left")
+    ax.set_xlim(0, ws.width); ax.set_ylim(0, ws.height); ax.set_aspect("equal")
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.7)
+    ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)")
+    ax.set_title(f"replicate {int(row['replicate'])}: measured {'T1' if target == 0 else 'T2' if target == 1 else 'none'} "
+                 "(red: targets, black: obstacle)", fontsize=9)
     path = plots.save_figure(fig, figures_dir, "ip_roadmap.png")
     return [path]
 

@@ -76,14 +76,12 @@ def _monotone_after(rows: pd.DataFrame):
 
 
 def plot_histories(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 5.2: theta, v, rho and the controls of one representative run with the bounds of 5.1."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    point = {"bounds": "5.1", "start_distance": float(results["start_distance"].max())}
-    ws, xi, beta, tr, loop = simulate_point(point, 0)
+    """Fig. 5.2: theta, v, rho and the controls of the first stored run with the bounds of 5.1 at the
+    largest start distance, recomputed from that row's point and seed (the same numbers as the row)."""
+    plt = plots.pyplot()
+    rows = results[results["bounds"] == "5.1"] if (results["bounds"] == "5.1").any() else results
+    row = rows[rows["start_distance"] == rows["start_distance"].max()].iloc[0]
+    ws, xi, beta, tr, loop = simulate_point(row, int(row["seed"]))
     fig, ax = plt.subplots(2, 2, figsize=(9, 6))
     t_eps = tr.t[np.argmax(tr.mode > 0)] if np.any(tr.mode > 0) else None
     ax[0, 0].plot(tr.t, tr.chi[:, 2]); ax[0, 0].axhline(beta[0], ls="--", c="k"); ax[0, 0].set_ylabel("theta (rad)")
@@ -95,7 +93,8 @@ def plot_histories(results: pd.DataFrame, figures_dir) -> list:
         a.set_xlabel("t (s)")
         if t_eps is not None:
             a.axvline(t_eps, c="r", lw=0.8)
-    fig.suptitle("IP switched controller (red: t_eps)")
+    fig.suptitle(f"IP switched controller, bounds {row['bounds']}, start {row['start_distance']:g} m, replicate "
+                 f"{int(row['replicate'])} (red: t_eps = {row['t_eps']:.3g} s)")
     path = plots.save_figure(fig, figures_dir, "ip_stability.png")
     return [path]
 

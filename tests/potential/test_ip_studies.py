@@ -16,7 +16,7 @@ def quick_table(study: Study, replicates=None):
     for values in itertools.product(*study.quick_grid.values()):
         point = dict(zip(keys, values))
         for r in range(replicates or study.quick_replicates):
-            rows.append({**point, "replicate": r, **study.run(point, 100 + r)})
+            rows.append({**point, "replicate": r, "seed": 100 + r, **study.run(point, 100 + r)})
     return pd.DataFrame(rows)
 
 
@@ -46,7 +46,7 @@ def test_quick_study_runs_and_plots(module, tmp_path):
 
 @pytest.mark.slow
 def test_roadmap_figure(tmp_path):
-    table = pd.DataFrame([{"n_milestones": 20, "chain_samples": 6}])
+    table = pd.DataFrame([{"scene": "concave", "n_milestones": 20, "chain_samples": 6, "seed": 3, "replicate": 0}])
     assert ip_roadmap.plot_roadmap(table, tmp_path)[0].exists()
 
 
