@@ -40,11 +40,13 @@ def plans(seed: int) -> dict:
             for name, study in engine.catalog().items()}
 
 
-def run_seed(seed: int, work: str) -> None:
-    """Compute (or resume) the rows of every study at seed offset ``seed``."""
+def run_seed(seed: int, work: str, only=None) -> None:
+    """Compute (or resume) the rows of every study (or those in ``only``) at seed offset ``seed``."""
     from sensorplan.studies import engine
 
     for name, plan in plans(seed).items():
+        if only and name not in only:
+            continue
         outcome = engine.run_plan(plan, Path(work) / f"seed-{seed}" / name, quiet=True)
         print(f"seed {seed}: {name} {len(plan.tasks) - outcome.failed} ok of {len(plan.tasks)} rows, "
               f"{outcome.wall_time_s:.0f} s", flush=True)
@@ -70,10 +72,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--work", default="results/stored-run", help="folder of the rows (resumed on a rerun)")
     parser.add_argument("--jobs", type=int, default=2, help="processes (one seed each)")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="compute the rows of these studies only")
+    parser.add_argument("--no-run", dest="run", action="store_false",
+                        help="compute nothing: judge and write what the work folder holds")
     args = parser.parse_args(argv)
     start = time.time()
-    with ProcessPoolExecutor(max_workers=max(1, min(args.jobs, len(SEEDS)))) as pool:
-        list(pool.map(run_seed, SEEDS, [args.work] * len(SEEDS)))
+    if args.run:
+        with ProcessPoolExecutor(max_workers=max(1, min(args.jobs, len(SEEDS)))) as pool:
+            list(pool.map(run_seed, SEEDS, [args.work] * len(SEEDS), [args.only] * len(SEEDS)))
+        if args.only:
+            return 0
     runs = {seed: summarize_seed(seed, args.work) for seed in SEEDS}
 
     from sensorplan.studies import report, results

@@ -138,7 +138,8 @@ def _claim_row(c: dict) -> str:
     estimate = "" if c["value"] is None and not cell else _fmt(c["value"])
     interval = "" if lo is None and hi is None else f"[{_fmt(lo)}, {_fmt(hi)}]"
     margin = c.get("margin")
-    declared = f"{c.get('direction', '')} {_fmt(margin)} {html.escape(c.get('unit') or '')}".strip()
+    margin = f"[{_fmt(margin[0])}, {_fmt(margin[1])}]" if isinstance(margin, list) else _fmt(margin)
+    declared = f"{c.get('direction', '')} {margin} {html.escape(c.get('unit') or '')}".strip()
     ident = "" if cell else f"<br><span class=why>{html.escape(c['id'])}</span>"
     return (f"<tr class={'cell' if cell else 'claim'}><td>{html.escape(label)}{ident}</td>"
             f"<td>{html.escape(str(c.get('source', '')))}</td><td>{html.escape(plain(c['statistic']))}</td>"
