@@ -108,7 +108,7 @@ def readme_table(store: Path) -> str:
 
 
 def _cell(text: str) -> str:
-    return str(text).replace("|", "/")
+    return str(text).replace("|", "\\|")
 
 
 def results_page(store: Path) -> str:
