@@ -1,7 +1,7 @@
 """Study ``camera-intruder``: Figs 5.8-5.11 of Sec. 5.2.
 
 Four FOV strategies (DP-GP EKL, MI, Heuristic, Random) under the MIP, IIP and
-LIP priors.  Each run simulates one mission (``solvers/camera_mission.py``):
+LIP priors.  Each run simulates one mission (:mod:`sensorplan.solvers.camera.mission`):
 up to four targets at a time, two zoom levels, the DP-GP model re-learned every
 five finished trajectories; it records the velocity RMS error (5.4) on
 held-out trajectories after every update and the fraction of the first
