@@ -179,8 +179,9 @@ def plot_roadmap(results: pd.DataFrame, figures_dir) -> list:
         ax.plot(piece.chi[:, 0], piece.chi[:, 1], c="w", lw=0.6, label="roadmap edges" if k == 0 else None)
     ax.plot(last.roadmap.milestones[:, 0], last.roadmap.milestones[:, 1], "wo", ms=4, mfc="none",
             label="milestones")
-    ax.plot(last.path_states[:, 0], last.path_states[:, 1], "m-", lw=2, label="escape path")
-    ax.plot(last.final.chi[:, 0], last.final.chi[:, 1], "c-", lw=2, label="IP after escape")
+    for states, style, name in ((last.path_states, "m-", "escape path"), (last.final.chi, "c-", "IP after escape")):
+        if len(states) > 1:  # a legend entry only for what is drawn
+            ax.plot(states[:, 0], states[:, 1], style, lw=2, label=name)
     ax.plot(*tr.chi[:, :2].T, "y-", label="trapped IP run")
     ax.set_xlim(0, ws.width); ax.set_ylim(0, ws.height); ax.set_aspect("equal")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.7)
