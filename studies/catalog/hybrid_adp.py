@@ -227,7 +227,8 @@ def plot_costs(results: pd.DataFrame, figures_dir) -> list:
 
 
 def plot_trajectories(results: pd.DataFrame, figures_dir) -> list:
-    """Fig. 6.4 from one re-run (seed 0) at the default settings of the results' horizon."""
+    """Fig. 6.4 for the first stored run at the default settings, recomputed from that row's point and
+    seed (the same learning run as the row, keeping its trajectories)."""
     from pathlib import Path
 
     from sensorplan.solvers.switched.adp.hybrid import hybrid_adp
@@ -240,7 +241,8 @@ def plot_trajectories(results: pd.DataFrame, figures_dir) -> list:
         return []
     point = rows.iloc[0].to_dict()
     lq = chapter6_example(N=int(point["horizon"]))
-    result = hybrid_adp(from_switched_lq(lq), options_for(point), seed=0, lq=lq, keep_trajectories=True)
+    result = hybrid_adp(from_switched_lq(lq), options_for(point), seed=int(point["seed"]), lq=lq,
+                        keep_trajectories=True)
     exact = solve_exact(lq)
     return [plot_state_trajectories(result.trajectories, exact.x, exact.modes,
                                     Path(figures_dir) / "adp_state_trajectories.png")]
