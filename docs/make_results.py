@@ -55,13 +55,15 @@ def run_seed(seed: int, work: str, only=None) -> None:
 def summarize_seed(seed: int, work: str) -> dict:
     """Judge every study's claims over its stored rows at seed offset ``seed`` (figures at the first seed
     only); summaries by study."""
-    from sensorplan.studies import engine, report
+    from sensorplan.studies import engine, report, results
 
     summaries = {}
     for name, plan in plans(seed).items():
         out = Path(work) / f"seed-{seed}" / name
+        out.mkdir(parents=True, exist_ok=True)
         frame, wall = engine.stored_rows(plan, out)
-        summary = report.summarize(plan.study, plan.describe(), frame, wall, out, figures=seed == SEEDS[0])
+        shown = results.SHOWN_FIGURES.get(name, ()) if seed == SEEDS[0] else ()
+        summary = report.summarize(plan.study, plan.describe(), frame, wall, out, figures=shown)
         config = size_file(name)
         summaries[name] = {**summary, "size": "reduced" if config else "full",
                            "size_file": str(config.relative_to(ROOT)) if config else None, "out": str(out)}
@@ -96,12 +98,10 @@ def main(argv=None) -> int:
         folder = STORE / name
         folder.mkdir(parents=True, exist_ok=True)
         figures = []
-        for figure in results.SHOWN_FIGURES.get(name, ()):
-            source = Path(summary["out"]) / "figures" / figure
-            if source.is_file():
-                (folder / "figures").mkdir(exist_ok=True)
-                shutil.copy(source, folder / "figures" / figure)
-                figures.append(f"figures/{figure}")
+        for figure in summary["figures"]:
+            (folder / "figures").mkdir(exist_ok=True)
+            shutil.copy(Path(summary["out"]) / figure, folder / figure)
+            figures.append(figure)
         summary = {k: v for k, v in summary.items() if k not in ("out", "failures")} | {
             "figures": figures, "failures": summary.get("failures", [])[:10]}
         (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")

@@ -378,7 +378,10 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
 
 
 def stored_rows(plan: Plan, out):
-    """The tidy table of ``plan``'s rows stored in ``out`` and the wall time of their last run."""
+    """The tidy table of ``plan``'s rows stored in ``out`` and the wall time of their last run
+    (no rows and None when ``out`` holds no store)."""
+    if not (Path(out) / stores.FILENAME).is_file():
+        return stores.table(plan.study.name, plan.tasks, []), None
     with stores.Store(out) as store:
         last = store.last_plan(plan.study.name)
         rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})

@@ -69,8 +69,9 @@ def evaluate_claims(study: Study, frame: pd.DataFrame) -> list[dict]:
     return [clean(result.to_dict()) for claim in study.claims for result in claim.evaluate(frame)]
 
 
-def make_figures(study: Study, finished: pd.DataFrame, folder: Path) -> tuple[list[str], list[str]]:
-    """Run the study's plot functions with the Agg backend; returns (PNG paths, errors)."""
+def make_figures(study: Study, finished: pd.DataFrame, folder: Path, only=None) -> tuple[list[str], list[str]]:
+    """Run the study's plot functions (those named in ``only``, if given) with the Agg backend;
+    returns (PNG paths, errors)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,6 +80,8 @@ def make_figures(study: Study, finished: pd.DataFrame, folder: Path) -> tuple[li
     folder.mkdir(parents=True, exist_ok=True)
     paths, errors = [], []
     for plot in study.plots:
+        if only is not None and getattr(plot, "__name__", "") not in only:
+            continue
         try:
             written = plot(finished, folder) or []
             paths.extend(str(Path(p)) for p in written)
@@ -90,12 +93,16 @@ def make_figures(study: Study, finished: pd.DataFrame, folder: Path) -> tuple[li
 
 
 def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float | None, out: Path,
-              figures: bool = True) -> dict:
-    """Evaluate claims, draw figures (unless ``figures=False``) and write ``out/summary.json``; returns the summary."""
+              figures=True) -> dict:
+    """Evaluate claims, draw figures and write ``out/summary.json``; returns the summary.
+
+    ``figures``: True (every plot), False (none) or the names of the plot functions to run.
+    """
     finished = frame[frame["status"] == "ok"].reset_index(drop=True) if len(frame) else frame
     failed = frame[frame["status"] == "failed"] if len(frame) else frame
     claims = evaluate_claims(study, frame)
-    figures, figure_errors = make_figures(study, finished, out / "figures") if figures else ([], [])
+    figures, figure_errors = make_figures(study, finished, out / "figures",
+                                          None if figures is True else set(figures or ())) if figures else ([], [])
     summary = clean({
         "study": study.name, "description": study.description, "version": study.version,
         "quick": plan.get("quick"), "grid": plan.get("grid"), "points": plan.get("points"),

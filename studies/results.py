@@ -15,15 +15,18 @@ from sensorplan.studies.format import number, plain
 BEGIN = "<!-- results table: generated from docs/results by `sensorplan results --write`; do not edit -->"
 END = "<!-- end of results table -->"
 
-# The figures of each study that the results page shows (copied beside its summary.json).
+# The plot functions of each study whose figures the results page shows (stored beside its summary.json).
 SHOWN_FIGURES = {
-    "treasure-hunt": ("treasure_hunt_table.png",),
-    "visibility-sweep": ("visibility_sweep.png",),
-    "mc-variance": ("mc_variance.png",),
-    "switched-lq": ("switched_lq_gaps.png",),
-    "ip-roadmap": ("ip_roadmap_bound.png",),
-    "camera-intruder": ("camera_intruder_rms_MIP.png",),
-    "hybrid-adp": ("adp_cost_per_cycle.png",),
+    "camera-ekl-map": ("plot_map",),
+    "camera-intruder": ("plot_rms",),
+    "hybrid-adp": ("plot_costs",),
+    "ip-narrow-passage": ("plot_paths",),
+    "ip-roadmap": ("plot_bound",),
+    "ip-stability": ("plot_histories",),
+    "mc-variance": ("plot_variance",),
+    "switched-lq": ("_plots",),
+    "treasure-hunt": ("plot_table", "plot_paths"),
+    "visibility-sweep": ("plot_sweep",),
 }
 
 
