@@ -58,13 +58,12 @@ def test_intruder_quick_rows_and_claims():
     # Same world for every strategy: identical held-out error before any update.
     for s in camera_intruder.STRATEGIES:
         np.testing.assert_allclose(df[f"{s}_initial_rms"], df["dpgp-ekl_initial_rms"])
-    (claim,) = camera_intruder.STUDY.claims[0].evaluate(df)
+    family, claim = camera_intruder.STUDY.claims[0].evaluate(df)
     means = {s: df[f"{s}_final_rms"].mean() for s in camera_intruder.STRATEGIES}
-    best_other = min((s for s in means if s != "dpgp-ekl"), key=means.get)
-    assert claim.reproduced == (claim.ci95[1] < 0)  # verdict on the whole interval
-    assert not claim.reproduced or means["dpgp-ekl"] < means[best_other]
-    assert abs(claim.value - (means["dpgp-ekl"] - means[best_other])) < 1e-12
-    assert set(claim.details["means_ci95"]) == set(camera_intruder.STRATEGIES)
+    closest = max((s for s in means if s != "dpgp-ekl"), key=lambda s: means["dpgp-ekl"] - means[s])
+    assert abs(claim.value - (means["dpgp-ekl"] - means[closest])) < 1e-12  # EKL minus its closest rival
+    assert claim.details["closest_other"] == closest and claim.n == 2
+    assert claim.verdict == "inconclusive" and family.verdict == "inconclusive"  # 2 missions < min n
     long = camera_intruder.long_table(df)
     assert len(long) == 2 * len(camera_intruder.STRATEGIES)
 
@@ -75,9 +74,9 @@ def test_ekl_map_quick(tmp_path):
     grid = out.pop("arrays")["ekl_map"]
     assert grid.shape == (21, 21) and np.all(grid >= 0)
     df = pd.DataFrame([{**point, **out}, {**point, **camera_ekl_map.run(point, 1)}]).drop(columns="arrays")
-    result = camera_ekl_map.STUDY.claims[0].evaluate(df)
-    assert result.reproduced == (result.value < 0)
-    assert camera_ekl_map.plot_map(df, tmp_path)[0].exists()
+    (result,) = camera_ekl_map.STUDY.claims[0].evaluate(df)
+    assert result.value == pytest.approx((df["ekl_on_other_fields"] - df["ekl_on_first_field"]).mean())
+    assert result.verdict == "inconclusive"  # 2 runs < min n
     assert camera_ekl_map.plot_fields(df, tmp_path)[0].exists()
 
 

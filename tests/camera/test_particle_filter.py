@@ -14,7 +14,7 @@ from sensorplan.solvers.camera.particle_filter import (
     update_not_seen,
     update_seen,
 )
-from sensorplan.studies.catalog.mc_variance import STUDY, loglog_slope
+from sensorplan.studies.catalog.mc_variance import STUDY
 
 
 def _uniform_flow_gp():
@@ -73,7 +73,7 @@ def test_mc_variance_quick_grid_and_claim():
             rows.append({**point, **STUDY.run(point, 100 * s + rep)})
     df = pd.DataFrame(rows)
     assert STUDY.run({"particles": 10, "repeats": 5}, 7) == STUDY.run({"particles": 10, "repeats": 5}, 7)
-    slope, ci = loglog_slope(df, n_boot=100)
-    assert -1.4 < slope < -0.6 and ci[0] <= slope <= ci[1]
-    result = STUDY.claims[0].evaluate(df)
-    assert result.reproduced == (abs(result.value + 1) <= 0.1)
+    (result,) = STUDY.claims[0].evaluate(df)
+    assert -1.4 < result.value < -0.6 and result.ci95[0] <= result.value <= result.ci95[1]
+    inside = -1.1 < result.ci95[0] and result.ci95[1] < -0.9
+    assert (result.verdict == "reproduced") == inside

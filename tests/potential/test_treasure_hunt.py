@@ -62,8 +62,8 @@ def test_study_quick_point_and_claims(tmp_path):
     import pandas as pd
     table = pd.DataFrame([{**point, "replicate": 0, **row}, {**point, "replicate": 1, **row}])
     for claim in study.STUDY.claims:
-        results = claim.evaluate(table)
-        assert len(results) == 1 and isinstance(results[0].reproduced, bool)
+        family, cell = claim.evaluate(table)
+        assert cell.verdict == "inconclusive" and family.verdict == "inconclusive"  # 2 workspaces < min n
     assert study.plot_table(table, tmp_path)[0].exists()
     with pytest.raises(InputError):
         run_method(draw_scenario(np.random.default_rng(0), 5, 3), "nope", 5.0, np.random.default_rng(0))
@@ -128,7 +128,7 @@ def test_settled_leg_ends_at_the_goal_heading():
     assert np.linalg.norm(robot.chi[:2] - [8.0, 5.0]) <= robot.planner.gains.epsilon_exit
 
 
-def test_claims_report_ird_and_cd_against_ip_but_judge_rrt_and_pf():
+def test_ip_against_rrt_and_pf_is_judged_per_cell():
     import pandas as pd
     rng = np.random.default_rng(0)
     rows = []
@@ -137,7 +137,9 @@ def test_claims_report_ird_and_cd_against_ip_but_judge_rrt_and_pf():
         for method, level in (("IP", 3.0), ("RRT", 1.0), ("PF", 0.5), ("IRD", 3.5), ("CD", 2.0)):
             row[f"{method}_eta"] = level + 0.1 * rng.standard_normal()
         rows.append(row)
-    (result,) = study._versus("eta", pd.DataFrame(rows))
-    assert result.reproduced  # IP > RRT and IP > PF; IRD above IP does not change the verdict
-    assert result.details["mean_IRD"] > result.value and result.details["IP_minus_IRD_ci95"][1] < 0
-    assert result.details["IP_minus_CD_ci95"][0] > 0
+    table = pd.DataFrame(rows).assign(status="ok")
+    by_id = {c.id: c for claim in study.STUDY.claims if claim.id.endswith("-eta") for c in claim.evaluate(table)}
+    for other in ("rrt", "pf"):
+        cell = by_id[f"ip-beats-{other}-eta/density=obs-low-tgt-medium,horizon=20"]
+        assert cell.verdict == "reproduced" and cell.n == 6  # IRD above IP does not enter these claims
+        assert by_id[f"ip-beats-{other}-eta"].verdict == "inconclusive"  # 1 of the 10 cells of Table 5.2
