@@ -62,6 +62,8 @@ def summarize_seed(seed: int, work: str) -> dict:
         out = Path(work) / f"seed-{seed}" / name
         out.mkdir(parents=True, exist_ok=True)
         frame, wall = engine.stored_rows(plan, out)
+        if wall is None and len(frame):  # an interrupted run: the time its stored rows took
+            wall = float(frame["elapsed_s"].fillna(0).sum())
         shown = results.SHOWN_FIGURES.get(name, ()) if seed == SEEDS[0] else ()
         summary = report.summarize(plan.study, plan.describe(), frame, wall, out, figures=shown)
         config = size_file(name)
@@ -89,8 +91,9 @@ def main(argv=None) -> int:
     from sensorplan.studies import report, results
 
     stored = results.assemble(runs, SEEDS)
+    per_seed = [sum(s["wall_time_s"] or 0.0 for s in runs[seed].values()) for seed in SEEDS]
     meta = {"command": COMMAND, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "seeds": list(SEEDS),
-            "wall_time_s": time.time() - start, "versions": report.package_versions(),
+            "wall_time_s": max(per_seed), "cpu_time_s": sum(per_seed), "versions": report.package_versions(),
             "studies": {name: {"size": s["size"], "size_file": s["size_file"],
                                "wall_time_s": {str(seed): runs[seed][name]["wall_time_s"] for seed in SEEDS}}
                         for name, s in stored.items()}}

@@ -124,7 +124,9 @@ def results_page(store: Path) -> str:
            f"- command: `{run.get('command', '?')}` (from the repository root)",
            f"- date: {run.get('date', '?')}; seeds (offsets added to each study's base seed): "
            f"{', '.join(map(str, run.get('seeds', [])))}",
-           f"- total wall time: {number(run.get('wall_time_s'))} s on a shared 2-core machine (one process per seed)",
+           f"- wall time: {number(run.get('wall_time_s'))} s (the slower seed; the seeds ran side by side, one process "
+           f"each, on a 2-core machine shared with other jobs); summed over both seeds "
+           f"{number(run.get('cpu_time_s'))} s",
            "- versions: " + ", ".join(f"{k} {v}" for k, v in versions.items() if k != "platform"),
            f"- platform: {versions.get('platform', '?')}", "",
            "A claim is decided by its declared interval only (`sensorplan.studies.claims`): reproduced when the "
@@ -142,6 +144,8 @@ def results_page(store: Path) -> str:
     for name, s in data["summaries"].items():
         seeds = s.get("seeds", {})
         size = "full" if s.get("size") == "full" else f"reduced (`{s.get('size_file')}`), to be refreshed at full size"
+        if s["rows_stored"] < s["rows_planned"]:
+            size += f"; {s['rows_stored']} of {s['rows_planned']} rows (the run was stopped)"
         out.append(f"| {name} | {size} | {s['rows_ok']} / {s['rows_failed']} | "
                    f"{', '.join(number(v['wall_time_s']) for v in seeds.values())} | "
                    f"{', '.join(str(v['decided']) for v in seeds.values())} of "
