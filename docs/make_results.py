@@ -61,9 +61,9 @@ def summarize_seed(seed: int, work: str) -> dict:
     for name, plan in plans(seed).items():
         out = Path(work) / f"seed-{seed}" / name
         out.mkdir(parents=True, exist_ok=True)
-        frame, wall = engine.stored_rows(plan, out)
-        if wall is None and len(frame):  # an interrupted run: the time its stored rows took
-            wall = float(frame["elapsed_s"].fillna(0).sum())
+        frame, _ = engine.stored_rows(plan, out)
+        # the compute time of the stored rows (a resumed or interrupted run's own wall time is not)
+        wall = float(frame["elapsed_s"].fillna(0).sum()) if len(frame) else 0.0
         shown = results.SHOWN_FIGURES.get(name, ()) if seed == SEEDS[0] else ()
         summary = report.summarize(plan.study, plan.describe(), frame, wall, out, figures=shown)
         config = size_file(name)

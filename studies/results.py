@@ -124,9 +124,9 @@ def results_page(store: Path) -> str:
            f"- command: `{run.get('command', '?')}` (from the repository root)",
            f"- date: {run.get('date', '?')}; seeds (offsets added to each study's base seed): "
            f"{', '.join(map(str, run.get('seeds', [])))}",
-           f"- wall time: {number(run.get('wall_time_s'))} s (the slower seed; the seeds ran side by side, one process "
-           f"each, on a 2-core machine shared with other jobs); summed over both seeds "
-           f"{number(run.get('cpu_time_s'))} s",
+           f"- compute time (sum of the rows' times): {number(run.get('wall_time_s'))} s for the slower seed, "
+           f"{number(run.get('cpu_time_s'))} s for both; the seeds ran side by side, one process each, on a 2-core "
+           "machine shared with other jobs",
            "- versions: " + ", ".join(f"{k} {v}" for k, v in versions.items() if k != "platform"),
            f"- platform: {versions.get('platform', '?')}", "",
            "A claim is decided by its declared interval only (`sensorplan.studies.claims`): reproduced when the "
@@ -139,14 +139,15 @@ def results_page(store: Path) -> str:
     out += ["## Seed-fragile claims", "", *(f"- {f}" for f in fragile)] if fragile else \
         ["## Seed-fragile claims", "", "None."]
     out += ["", "## Sizes and wall times", "",
-            "| study | size | rows ok / failed | wall time per seed (s) | claims decided per seed |",
+            "| study | size | rows ok / failed per seed | compute time per seed (s) | claims decided per seed |",
             "|---|---|---|---|---|"]
     for name, s in data["summaries"].items():
         seeds = s.get("seeds", {})
         size = "full" if s.get("size") == "full" else f"reduced (`{s.get('size_file')}`), to be refreshed at full size"
-        if s["rows_stored"] < s["rows_planned"]:
-            size += f"; {s['rows_stored']} of {s['rows_planned']} rows (the run was stopped)"
-        out.append(f"| {name} | {size} | {s['rows_ok']} / {s['rows_failed']} | "
+        if any(v["rows_ok"] + v["rows_failed"] < s["rows_planned"] for v in seeds.values()):
+            size += "; the run was stopped before every row was computed"
+        ok = ", ".join(f"{v['rows_ok']} / {v['rows_failed']}" for v in seeds.values())
+        out.append(f"| {name} | {size} | {ok} of {s['rows_planned']} | "
                    f"{', '.join(number(v['wall_time_s']) for v in seeds.values())} | "
                    f"{', '.join(str(v['decided']) for v in seeds.values())} of "
                    f"{sum(1 for c in s['claims'] if not c.get('family'))} |")
