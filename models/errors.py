@@ -1,8 +1,14 @@
 """Typed exceptions shared by every layer of the toolkit.
 
 The command line maps them to exit codes: :class:`InputError` -> 2,
-:class:`SolverError` -> 3, :class:`CheckFailed` -> 1, :class:`RowsFailed` -> 4.
+:class:`SolverError` -> 3, :class:`CheckFailed` -> 1, :class:`RowsFailed` -> 4,
+:class:`Interrupted` -> 130.
 """
+
+#: Solver statuses that mean "stopped by Ctrl-C" (bonmin, IPOPT, CasADi's own loops):
+#: a stop, never a result to store.
+INTERRUPT_STATUSES = frozenset({"USER_INTERRUPT", "User_Requested_Stop", "user_requested_stop",
+                                "SOLVER_RET_USER_INTERRUPT", "KeyboardInterrupt"})
 
 
 class SensorplanError(Exception):
@@ -51,3 +57,25 @@ class RowsFailed(SensorplanError):
         self.result = result
         self.failures = list(failures)
         super().__init__(f"{len(self.failures)} rows failed")
+
+
+class Interrupted(KeyboardInterrupt):
+    """The user stopped the work (Ctrl-C), possibly inside a native solver.
+
+    A :class:`KeyboardInterrupt`, so ``except Exception`` never turns it into
+    data. ``message`` says what was kept (e.g. how many rows are stored).
+    """
+
+    def __init__(self, message: str = "interrupted"):
+        self.message = message
+        super().__init__(message)
+
+
+class SolverInterrupted(Interrupted):
+    """A solver returned an interrupt status (``USER_INTERRUPT``, ``User_Requested_Stop``):
+    the native code caught Ctrl-C, so its result is not a solution."""
+
+    def __init__(self, solver: str, status: str):
+        self.solver = solver
+        self.status = status
+        super().__init__(f"interrupted: {solver} stopped with status {status!r}")

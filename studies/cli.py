@@ -9,7 +9,6 @@ solver prints is sent to stderr while the command runs.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import json
 import os
@@ -17,13 +16,16 @@ import pkgutil
 import sys
 from importlib import metadata
 
-from sensorplan.models.errors import CheckFailed, InputError, RowsFailed, SolverError
+from sensorplan.models.errors import CheckFailed, RowsFailed, SolverError
+from sensorplan.models.stdio import native_stdout_redirected
+from sensorplan.studies import boundary
 
 EXIT_STATUS = (
     "exit status: 0 success; 1 a check failed (or, with --strict, a claim not reproduced); 2 bad input or usage "
     "(one line on stderr naming the bad field); 3 a solver failed (its status in the message); 4 a sweep "
     "(study run, reproduce) finished but some rows failed: each is named on stderr (study, grid point, "
-    "replicate, error) and in summary.json; `study run NAME --retry-failed` recomputes them")
+    "replicate, error) and in summary.json; `study run NAME --retry-failed` recomputes them; 130 interrupted "
+    "(Ctrl-C): the rows stored so far are kept and a rerun resumes")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -61,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).",
                      epilog=EXIT_STATUS)
     parser.add_argument("--version", action="version", version=f"sensorplan {_version()}")
+    parser.add_argument("--debug", action="store_true",
+                        help="print the full traceback of a failure (accepted anywhere on the line)")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     solve = commands.add_parser("solve", help="solve a reference problem")
@@ -74,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     verify = commands.add_parser("verify", help="check closed forms against CasADi AD and finite differences")
     verify.add_argument("names", nargs="*", metavar="NAME", help="checks to run (default: all)")
     verify.add_argument("--list", action="store_true", help="list the registered checks")
-    verify.add_argument("--seed", type=int, default=0, help="seed of the random test points")
+    verify.add_argument("--seed", type=boundary.seed, default=0, help="seed of the random test points")
     verify.add_argument("--plugin", action="append", default=[], metavar="FILE",
                         help="Python file that registers your own checks with register_check (repeatable); "
                              "with no NAME, only the plugins' checks run")
@@ -116,33 +120,22 @@ def _format_text(result: dict) -> str:
     return "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (list, dict)))
 
 
-@contextlib.contextmanager
-def _native_stdout_to_stderr():
-    """Send file descriptor 1 to stderr, so solver banners cannot corrupt JSON output."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield os.fdopen(os.dup(saved), "w")
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def main(argv=None) -> int:
+    """Run one command; every failure is one stderr line and an exit code (see :mod:`.boundary`)."""
+    return boundary.guarded(_main, sys.argv[1:] if argv is None else [str(a) for a in argv])
+
+
+def _main(argv, debug: bool) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     as_json = getattr(args, "json", False)
     status = 0
-    with _native_stdout_to_stderr() as out:
+    with native_stdout_redirected(2) as original, os.fdopen(original, "w") as out:  # banners cannot corrupt JSON
         try:
             result = args.handler(args)
-        except InputError as exc:
-            print(f"sensorplan: error: {exc}", file=sys.stderr)
-            return 2
+            boundary.check_solution(args, result)
         except SolverError as exc:
-            print(f"sensorplan: solver failed: {exc}", file=sys.stderr)
+            boundary.report_failure(f"solver failed: {exc}", debug)
             result, status = {"status": exc.status, "solver": exc.solver, "error": str(exc)}, 3
         except CheckFailed as exc:
             result, status = exc.args[0], 1
@@ -153,9 +146,9 @@ def main(argv=None) -> int:
                 print(f"  {line}", file=sys.stderr)
             if len(exc.failures) > 20:
                 print(f"  ... and {len(exc.failures) - 20} more (summary.json lists them)", file=sys.stderr)
-        with out:
-            if result is not None:
-                out.write((json.dumps(result, default=_json_default) if as_json else _format_text(result)) + "\n")
+        if result is not None:
+            out.write((json.dumps(boundary.finite_json(result), default=_json_default, allow_nan=False)
+                       if as_json else _format_text(result)) + "\n")
     return status
 
 

@@ -6,10 +6,13 @@ output folder is created; a bad input is one line on stderr and exit 2.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
+from sensorplan.models import validation
 from sensorplan.models.errors import CheckFailed, InputError, RowsFailed
+from sensorplan.studies import boundary
 
 # The engine (numpy, pandas, dask) is imported by the handlers, not here: every
 # `sensorplan` command builds this parser, and most never run a study.
@@ -29,7 +32,7 @@ def add_parsers(commands, add_json) -> None:
     run.add_argument("--set", dest="set_items", action="append", default=[], metavar="KEY=V1,V2,...",
                      help="replace a grid axis (or replicates=N); repeatable")
     run.add_argument("--config", metavar="FILE", help="TOML/YAML/JSON file: grid = {axis = [...]}, replicates, seed")
-    run.add_argument("--replicates", type=int, metavar="N", help="replicates per grid point")
+    run.add_argument("--replicates", type=boundary.replicates, metavar="N", help="replicates per grid point")
     run.add_argument("--out", metavar="DIR", help="output folder (default results/NAME)")
     run.add_argument("--no-resume", dest="resume", action="store_false",
                      help="discard the stored rows of this study and start again")
@@ -69,9 +72,10 @@ def add_parsers(commands, add_json) -> None:
 
 def _add_common(parser) -> None:
     parser.add_argument("--quick", action="store_true", help="the small quick grid")
-    parser.add_argument("--seed", type=int, metavar="S", help="offset added to the study's base seed")
+    parser.add_argument("--seed", type=boundary.seed, metavar="S", help="offset added to the study's base seed")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N worker processes")
+    where.add_argument("--workers", type=boundary.workers, metavar="N",
+                       help="start a local Dask cluster of N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS", help="submit to this Dask scheduler (tcp://host:port)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a claim is not reproduced")
@@ -105,6 +109,10 @@ def list_studies(args) -> dict:
 def run_study(args) -> dict:
     from sensorplan.studies import engine, report
 
+    from sensorplan.studies import cluster
+
+    if args.scheduler:
+        cluster.parse_address(args.scheduler)
     study = engine.load_study(args.name)
     plan = engine.make_plan(study, quick=args.quick, set_items=args.set_items, config=args.config,
                             seed=args.seed, replicates=args.replicates)
@@ -116,8 +124,9 @@ def run_study(args) -> dict:
                                   retry_failed=args.retry_failed, quiet=args.quiet)
     finally:
         engine.close(client)
-    summary = report.summarize(study, plan.describe(), outcome.frame, outcome.wall_time_s, outcome.out)
-    report.study_report(outcome.out, summary)
+    with _writing(outcome.out):
+        summary, _ = report.write_study_report(study, plan.describe(), outcome.frame, outcome.wall_time_s,
+                                               outcome.out)
     result = {**_brief(summary), "out": str(outcome.out), "computed": outcome.computed,
               "resumed": outcome.skipped, "text": _text(summary, outcome)}
     _finish(args, [summary], result)
@@ -126,26 +135,15 @@ def run_study(args) -> dict:
 
 def report_study(args) -> dict:
     from sensorplan.studies import engine, report
-    from sensorplan.studies import grid as grids
     from sensorplan.studies import store as stores
 
     study = engine.load_study(args.name)
-    out = Path(args.out)
+    out = Path(validation.path_name("--out", args.out))
     if not (out / stores.FILENAME).is_file() and (out / study.name / stores.FILENAME).is_file():
         out = out / study.name  # the folder of `sensorplan reproduce --out DIR`
-    if not (out / stores.FILENAME).is_file():
-        raise InputError("--out", f"no {stores.FILENAME} in {out}; run `sensorplan study run {args.name}` first")
-    with stores.Store(out) as store:
-        stored = store.last_plan(study.name)
-        if stored is None:
-            raise InputError("--out", f"{out} holds no run of study {study.name!r}")
-        plan, wall = stored
-        tasks = grids.tasks(study, plan["grid"], plan["replicates"], plan["base_seed"])
-        rows = store.rows(study.name, {t.param_hash for t in tasks})
-    frame = stores.table(study.name, tasks, rows)
-    stores.export(frame, out)
-    summary = report.summarize(study, plan, frame, wall, out)
-    path = report.study_report(out, summary)
+    with _writing(out):
+        plan, wall, frame = engine.reload_last_run(study, out)
+        summary, path = report.write_study_report(study, plan, frame, wall, out)
     lines = [f"{study.name}: {summary['rows_stored']}/{summary['rows_planned']} rows stored "
              f"({summary['rows_failed']} failed)", *_claim_lines(summary["claims"]), f"wrote {path}"]
     return {**_brief(summary), "report": str(path), "text": "\n".join(lines)}
@@ -153,11 +151,10 @@ def report_study(args) -> dict:
 
 def reproduce_all(args) -> dict:
     from sensorplan.studies import engine, report
+    from sensorplan.studies.progress import Reproduction
 
     start = time.perf_counter()
-    out = Path(args.out)
-    if args.seed is not None and args.seed < 0:
-        raise InputError("--seed", f"must be a non-negative integer, got {args.seed}")
+    out = Path(validation.path_name("--out", args.out))
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
     studies, broken = engine.discover()
@@ -177,14 +174,14 @@ def reproduce_all(args) -> dict:
     executor = ("serial" if client is None else
                 f"Dask LocalCluster, {args.workers} workers" if args.workers else f"Dask scheduler {args.scheduler}")
     summaries = []
+    overall = Reproduction({name: len(plan.tasks) for name, plan in plans.items()})
     try:
         _mkdir(out)
         for name, plan in plans.items():
             try:
-                outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet)
-                summary = report.summarize(plan.study, plan.describe(), outcome.frame, outcome.wall_time_s,
-                                           outcome.out)
-                report.study_report(outcome.out, summary)
+                outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet, overall=overall)
+                summary, _ = report.write_study_report(plan.study, plan.describe(), outcome.frame,
+                                                       outcome.wall_time_s, outcome.out)
                 summaries.append(summary)
             except Exception as exc:  # noqa: BLE001 - one broken study must not hide the others
                 errors[name] = engine.describe_traceback(exc, frames=1).strip().replace('\n', ' | ')
@@ -229,6 +226,17 @@ def stored_results(args) -> dict:
 
 
 # ------------------------------------------------------------ helpers
+
+
+@contextlib.contextmanager
+def _writing(out: Path):
+    """Tables, figures and reports: a folder that cannot be written is one line naming ``--out``."""
+    try:
+        yield
+    except OSError as exc:
+        where = exc.filename or out
+        raise InputError("--out", f"cannot write {where}: {exc.strerror or exc}; the rows in "
+                                  "results.sqlite are intact: rerun `sensorplan study report` when it is fixed") from None
 
 
 def _mkdir(path: Path) -> None:

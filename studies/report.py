@@ -15,6 +15,7 @@ import pandas as pd
 
 from sensorplan.studies.engine import describe_error
 from sensorplan.studies.format import number, plain
+from sensorplan.studies.store import atomic_write
 from sensorplan.studies.study import Study
 
 PACKAGES = ("sensorplan", "numpy", "scipy", "casadi", "pandas", "pyarrow", "dask", "distributed",
@@ -115,9 +116,8 @@ def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float 
         "figures": [str(Path(p).relative_to(out)) if Path(p).is_relative_to(out) else str(p) for p in figures],
         "figure_errors": figure_errors,
     })
-    temporary = out / ".summary.json.tmp"
-    temporary.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    temporary.replace(out / "summary.json")
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    atomic_write(out / "summary.json", lambda path: Path(path).write_text(text))
     return summary
 
 
@@ -198,10 +198,7 @@ The rows are in results.csv and results.parquet beside this study's summary.json
 def write_html(path: Path, title: str, body: str) -> Path:
     page = (f"<!doctype html><html><head><meta charset=utf-8><title>{html.escape(title)}</title>"
             f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>\n{body}</body></html>\n")
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(page)
-    temporary.replace(path)
-    return path
+    return atomic_write(path, lambda temporary: Path(temporary).write_text(page))
 
 
 def versions_table(versions: dict) -> str:
@@ -255,3 +252,10 @@ def study_report(out: Path, summary: dict) -> Path:
     """``report.html`` of one study inside its own output folder."""
     body = study_section(summary, out, out) + versions_table(package_versions())
     return write_html(out / "report.html", f"sensorplan study {summary['study']}", body)
+
+
+def write_study_report(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float | None,
+                       out: Path) -> tuple[dict, Path]:
+    """:func:`summarize` the study's table and write its ``report.html``; returns (summary, path)."""
+    summary = summarize(study, plan, frame, wall_time_s, out)
+    return summary, study_report(Path(out), summary)

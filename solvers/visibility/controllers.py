@@ -34,8 +34,10 @@ from sensorplan.models.detection import (
     DEFAULT_NODES, DEFAULT_PANELS, detection_probability_expr, detection_value_and_boundary_gradient_expr,
     required_panels)
 from sensorplan.models.errors import SolverError
-from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition, wrap_angle
+from sensorplan.models.angles import wrap_angle
+from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition
 from sensorplan.models.unicycle import discrete_rhs
+from sensorplan.ocp.interrupts import native_solve, raise_if_interrupted
 
 
 @dataclass(frozen=True)
@@ -244,8 +246,10 @@ class OneStepNLP:
         prm = self.params
         p = np.concatenate([situation.robot, situation.mean, np.asarray(situation.cov).ravel(order="F"),
                             [prm.alpha, prm.gamma]])
-        result = self.solver(x0=u0, p=p, lbx=[-prm.v_max, -prm.w_max], ubx=[prm.v_max, prm.w_max])
+        with native_solve("ipopt"):
+            result = self.solver(x0=u0, p=p, lbx=[-prm.v_max, -prm.w_max], ubx=[prm.v_max, prm.w_max])
         stats = self.solver.stats()
+        raise_if_interrupted("ipopt", stats.get("return_status"))
         if not stats["success"]:
             raise SolverError("ipopt", stats["return_status"], "one-step P_d problem (4.93)-(4.94)")
         return np.asarray(result["x"]).ravel(), -float(result["f"])

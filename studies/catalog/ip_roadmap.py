@@ -236,4 +236,5 @@ STUDY = Study(
                      above=-0.1, below=0.1, unit="draws", min_n=20, by=("scene",), family_size=2),
     ),
     plots=(plot_roadmap, plot_bound),
+    shared_by=("scene", "chain_samples"),  # one chain estimate (4.40) per scene and process
 )
