@@ -1,8 +1,9 @@
 """The ``sensorplan`` command line (reference: docs/cli.md).
 
-Exit codes: 0 success; 1 a check failed; 2 bad input or usage (one line on
-stderr naming the bad field); 3 a solver failed (its status in the message or
-JSON). ``--json`` prints exactly one JSON object on stdout: anything a native
+Exit codes (:data:`EXIT_STATUS`): 0 success; 1 a check failed; 2 bad input or
+usage (one line on stderr naming the bad field); 3 a solver failed (its status
+in the message or JSON); 4 a sweep finished with failed rows (named on
+stderr). ``--json`` prints exactly one JSON object on stdout: anything a native
 solver prints is sent to stderr while the command runs.
 """
 from __future__ import annotations
@@ -13,9 +14,16 @@ import json
 import os
 import sys
 
-from sensorplan.models.errors import CheckFailed, SolverError
+from sensorplan.models.errors import CheckFailed, RowsFailed, SolverError
 from sensorplan.models.stdio import native_stdout_redirected
 from sensorplan.studies import boundary, commands, registry
+
+EXIT_STATUS = (
+    "exit status: 0 success; 1 a check failed (or, with --strict, a claim not reproduced); 2 bad input or usage "
+    "(one line on stderr naming the bad field); 3 a solver failed (its status in the message); 4 a sweep "
+    "(study run, reproduce) finished but some rows failed: each is named on stderr (study, grid point, "
+    "replicate, error) and in summary.json; `study run NAME --retry-failed` recomputes them; 130 interrupted "
+    "(Ctrl-C): the rows stored so far are kept and a rerun resumes")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -70,7 +78,8 @@ def _add_json(parser) -> None:
 def build_parser(lazy: bool = True) -> argparse.ArgumentParser:
     """The ``sensorplan`` parser; with ``lazy``, a solve target's module is imported only when it is chosen."""
     parser = _Parser(prog="sensorplan", description="Information-driven sensor path planning and control: "
-                     "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).")
+                     "reference OCPs, gradient verification and parameter-sweep studies (Lu, Duke 2014).",
+                     epilog=EXIT_STATUS)
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     parser.add_argument("--debug", action="store_true",
                         help="print the full traceback of a failure (accepted anywhere on the line)")
@@ -161,6 +170,13 @@ def _main(argv, debug: bool) -> int:
             result, status = {"status": exc.status, "solver": exc.solver, "error": str(exc)}, 3
         except CheckFailed as exc:
             result, status = exc.args[0], 1
+        except RowsFailed as exc:
+            result, status = exc.result, 4
+            print(f"sensorplan: {len(exc.failures)} rows failed:", file=sys.stderr)
+            for line in exc.failures[:20]:
+                print(f"  {line}", file=sys.stderr)
+            if len(exc.failures) > 20:
+                print(f"  ... and {len(exc.failures) - 20} more (summary.json lists them)", file=sys.stderr)
         if result is not None:
             out.write((json.dumps(boundary.finite_json(result), default=_json_default, allow_nan=False)
                        if as_json else _format_text(result)) + "\n")

@@ -22,7 +22,7 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
@@ -33,6 +33,9 @@ from sensorplan.studies import registry
 from sensorplan.studies import store as stores
 from sensorplan.studies.progress import Progress
 from sensorplan.studies.study import Study
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 # ------------------------------------------------------------ finding studies
@@ -406,6 +409,17 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
                                       "results.sqlite are intact: free space and rerun to export") from None
     failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
     return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
+
+
+def stored_rows(plan: Plan, out):
+    """The tidy table of ``plan``'s rows stored in ``out`` and the wall time of their last run
+    (no rows and None when ``out`` holds no store)."""
+    if not (Path(out) / stores.FILENAME).is_file():
+        return stores.table(plan.study.name, plan.tasks, []), None
+    with stores.Store(out) as store:
+        last = store.last_plan(plan.study.name)
+        rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})
+    return stores.table(plan.study.name, plan.tasks, rows), (last[1] if last else None)
 
 
 def export_table(store: stores.Store, study_name: str, tasks: Sequence, folder) -> "pd.DataFrame":

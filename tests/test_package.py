@@ -86,7 +86,8 @@ def _declared(requirements) -> set:
 def test_every_imported_package_is_declared():
     project = _pyproject()["project"]
     runtime = _declared(project["dependencies"])
-    test = runtime | _declared(project["optional-dependencies"]["test"])
+    extras = project["optional-dependencies"]
+    test = runtime | _declared(extras["test"])
     distributions = metadata.packages_distributions()
 
     def undeclared(imports, declared):
@@ -94,7 +95,8 @@ def test_every_imported_package_is_declared():
                 if not {d.lower().replace("_", "-") for d in distributions.get(name, [name])} & declared}
 
     assert not undeclared(_third_party_imports(LAYERS), runtime)
-    assert not undeclared(_third_party_imports(("tests", "examples", "benchmarks", "docs")), test)
+    assert not undeclared(_third_party_imports(("tests", "examples", "docs")), test)
+    assert not undeclared(_third_party_imports(("benchmarks",)), test | _declared(extras["bench"]))
 
 
 def test_every_subpackage_is_installed_and_licensed():

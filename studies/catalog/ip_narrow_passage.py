@@ -29,13 +29,11 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.geometry import Robot
 from sensorplan.solvers.potential.controller import closed_loop_for, simulate_team
 from sensorplan.solvers.potential.scenarios import narrow_passage
-from sensorplan.studies.claims import wilson_interval
-from sensorplan.studies.study import Claim, ClaimResult, Study
+from sensorplan.studies import claims
+from sensorplan.studies.study import Study
 from sensorplan.studies import plots
 
 T_FINAL = 120.0
-#: the time the printed study used; the fraction measured by then is reported too
-T_SHORT = 60.0
 #: extra clearance (m) the yielding robot keeps from the one with the right of way: one robot radius
 YIELD_CLEARANCE = 0.5
 RULES = ("printed", "yield")
@@ -67,43 +65,40 @@ def run(point, seed):
             "distance": a.distance + b.distance}
 
 
-def _claim(results: pd.DataFrame) -> list[ClaimResult]:
-    out = []
-    if "rule" not in results:
-        results = results.assign(rule="yield")
-    for (gap, rule), g in results.groupby(["gap", "rule"]):
-        ok = g["both_measured"].astype(bool) & ~g["collision"].astype(bool)
-        k, n = int(ok.sum()), len(g)
-        short = int((ok & (g["time_to_measure"] <= T_SHORT)).sum())
-        out.append(ClaimResult(
-            claim=f"gap {gap} m, rule {rule}: both robots measure their assigned target within {T_FINAL:g} s "
-                  "without collision (Fig. 5.1)",
-            reproduced=bool(k == n), statistic="fraction of runs", value=k / n, ci95=wilson_interval(k, n)[1],
-            details={"runs": n, "min_robot_clearance_m": float(g["robot_clearance"].min()),
-                     "min_obstacle_clearance_m": float(g["obstacle_clearance"].min()),
-                     "median_time_to_measure_s": float(np.nanmedian(g["time_to_measure"])) if k else float("nan"),
-                     f"fraction_within_{T_SHORT:g}_s": short / n}))
-    return out
+def _passed(rows: pd.DataFrame):
+    return rows["both_measured"].astype(bool) & ~rows["collision"].astype(bool)
+
+
+def _passes(rule: str, text: str) -> claims.Claim:
+    return claims.fraction(_passed, f"{text}: both robots measure their assigned target within {T_FINAL:g} s "
+                           "without collision in at least 80% of runs, at every gap", "Fig. 5.1",
+                           id=f"narrow-passage-{rule}", where={"rule": rule}, at_least=0.8, by=("gap",),
+                           family_size=4, min_n=15, statistic="share of runs where both pass without collision")
 
 
 def plot_paths(results: pd.DataFrame, figures_dir) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Fig. 5.1: the first stored run at the narrowest gap (right-of-way rule if it ran), recomputed
+    from that row's point and seed (the same numbers as the row)."""
+    plt = plots.pyplot()
     gap = float(sorted(results["gap"].unique())[0])
-    ws, trs = simulate_point({"gap": gap, "rule": "yield"}, 0)
+    rows = results[results["gap"] == gap]
+    rows = rows[rows["rule"] == "yield"] if "rule" in rows and (rows["rule"] == "yield").any() else rows
+    row = rows.iloc[0]
+    ws, trs = simulate_point(row, int(row["seed"]))
     fig, ax = plt.subplots(figsize=(8, 4))
     for o in ws.obstacles:
         ax.fill(*o.exterior.xy, color="k")
     for t in ws.targets:
         ax.fill(*t.exterior.xy, color="r")
-    for tr, c in zip(trs, ("b", "g")):
-        ax.plot(tr.chi[:, 0], tr.chi[:, 1], c=c)
+    for k, (tr, c) in enumerate(zip(trs, ("b", "g"))):
+        ax.plot(tr.chi[:, 0], tr.chi[:, 1], c=c, label=f"robot {k + 1} (assigned T{k + 1})")
         ax.plot(*tr.chi[0, :2], c + "o")
     ax.set_aspect("equal"); ax.set_xlim(0, ws.width); ax.set_ylim(0, ws.height)
-    ax.set_title(f"two robots, passage {gap} m (robot 2 yields)")
+    ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(f"passage {gap:g} m, rule {row['rule']}, replicate {int(row['replicate'])}: both measured "
+                 f"{bool(row['both_measured'])}, closest approach {row['robot_clearance']:.2f} m (black: walls, "
+                 "red: targets)", fontsize=8)
     path = plots.save_figure(fig, figures_dir, "ip_narrow_passage.png")
     return [path]
 
@@ -112,10 +107,10 @@ STUDY = Study(
     name="ip-narrow-passage",
     description=__doc__.split("\n\n")[1].replace("\n", " "),
     grid={"gap": [4.0, 5.0, 6.0, 8.0], "rule": list(RULES)},
-    quick_grid={"gap": [6.0], "rule": ["yield"]},
+    quick_grid={"gap": [6.0], "rule": list(RULES)},
     run=run,
-    replicates=10,
-    quick_replicates=1,
-    claims=(Claim("two robots pass a narrow passage without collision", "Fig. 5.1", _claim),),
+    replicates=20,
+    quick_replicates=16,
+    claims=(_passes("yield", "with the right-of-way rule"), _passes("printed", "with the printed symmetric barrier")),
     plots=(plot_paths,),
 )

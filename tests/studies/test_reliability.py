@@ -114,10 +114,17 @@ def test_sigint_between_rows_stops_within_seconds_and_resumes(toy, toy_path, tmp
     assert same_table(reference.frame, pd.read_parquet(folder / "results.parquet"))
 
 
+def _wait_for(condition, process, timeout=60.0):
+    """Poll ``condition`` until it holds (the interpreter's own start-up is not the CLI's to handle)."""
+    deadline = time.monotonic() + timeout
+    while not condition() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 def test_sigint_at_start_up_is_one_line(toy_path, tmp_path, cli_exe):
     process = subprocess.Popen(_command(cli_exe, toy_path, tmp_path / "start", SLOW_ROWS),
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.4)  # importing, planning
+    _wait_for(lambda: (tmp_path / "start").exists(), process)  # the CLI runs: planning, opening the store
     elapsed = _interrupt(process)
     line = _one_line(process.stderr.read())
     assert process.returncode == 130 and elapsed < 2.5, (process.returncode, elapsed, line)

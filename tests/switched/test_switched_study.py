@@ -24,8 +24,8 @@ def test_claims_and_plots(tmp_path):
     rows = [dict(STUDY.run({"horizon": h, "n_states": 2}, s), horizon=h) for h in (5, 12) for s in range(2)]
     results = pd.DataFrame(rows)
     for claim in STUDY.claims:
-        result = claim.evaluate(results)
-        assert isinstance(result.reproduced, bool) and np.isfinite(result.value)
+        (result,) = claim.evaluate(results)
+        assert result.verdict == "inconclusive" and np.isfinite(result.value)  # 4 instances: below the minimum n
     paths = STUDY.plots[0](results, tmp_path)
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
 
@@ -41,6 +41,6 @@ def test_chapter6_rows_are_stored_and_drawn_from_the_store(tmp_path):
     np.testing.assert_array_equal(arrays["exact_x"], exact.x)
     np.testing.assert_array_equal(arrays["exact_modes"], exact.modes)
     assert example["exact_cost"] == exact.cost
-    assert [c.evaluate(frame).details.get("instances", 1) for c in STUDY.claims][0] == 1  # random rows only
+    assert [c.evaluate(frame)[0].n for c in STUDY.claims][0] == 1  # random rows only
     paths = STUDY.plots[0](frame, tmp_path / "figures")
     assert [p.name for p in paths] == ["switched_lq_states.png", "switched_lq_gaps.png"]
