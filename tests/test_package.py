@@ -83,6 +83,10 @@ def _declared(requirements) -> set:
     return {_requirement_name(r) for r in requirements}
 
 
+# import name -> distribution of optional packages that may be absent here (so metadata cannot map them)
+NOT_INSTALLED = {"rockit": "rockit-meco"}
+
+
 def test_every_imported_package_is_declared():
     project = _pyproject()["project"]
     runtime = _declared(project["dependencies"])
@@ -92,7 +96,8 @@ def test_every_imported_package_is_declared():
 
     def undeclared(imports, declared):
         return {name: where for name, where in imports.items()
-                if not {d.lower().replace("_", "-") for d in distributions.get(name, [name])} & declared}
+                if not {d.lower().replace("_", "-") for d in distributions.get(name, [NOT_INSTALLED.get(name, name)])}
+                & declared}
 
     assert not undeclared(_third_party_imports(LAYERS), runtime)
     assert not undeclared(_third_party_imports(("tests", "examples", "docs")), test)
