@@ -8,12 +8,21 @@ compiling each closed loop and each OCP the tests build once would cost more tha
 ``pytest`` runs the suite on two pytest-xdist workers (the target machine has two cores);
 ``pytest -n N`` chooses another count, ``-n 0`` or ``-p no:xdist`` runs serially. Tests that
 must share one process are marked ``@pytest.mark.xdist_group("name")`` (``--dist loadgroup``).
+
+Property tests that draw an example per CasADi or scipy evaluation take their example count from the
+Hypothesis profile: ``default`` (the default run) or ``slow`` (more examples; ``pytest -m slow
+--hypothesis-profile=slow``, or ``HYPOTHESIS_PROFILE=slow``).
 """
 import os
 
 import pytest
+from hypothesis import settings
 
 os.environ.setdefault("SENSORPLAN_COMPILE", "0")
+
+settings.register_profile("default", max_examples=40)
+settings.register_profile("slow", max_examples=150)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 WORKERS = 2
 

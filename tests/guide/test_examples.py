@@ -17,7 +17,13 @@ def test_there_is_one_example_per_tutorial_and_problem():
             "optimized_visibility", "switched_lq"} <= names
 
 
-@pytest.mark.parametrize("script", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+# docs/guide.md runs my_study.py on a LocalCluster through --scheduler in the default run
+# (tests/guide/test_guide.py); the same sweep as an example script is in the slow set.
+SLOW_EXAMPLES = {"tutorial_dask_sweep"}
+
+
+@pytest.mark.parametrize("script", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_EXAMPLES else p
+                                    for p in EXAMPLES], ids=[p.stem for p in EXAMPLES])
 def test_example_runs(script, tmp_path):
     proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True,
                           timeout=120, env=dict(os.environ, MPLBACKEND="Agg", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1"))

@@ -9,8 +9,9 @@ from scipy import integrate, stats
 from sensorplan.models import information as info
 from sensorplan.models.errors import InputError
 
-# derandomize: the default run is reproducible; explore with --hypothesis-seed=N
-SETTINGS = settings(max_examples=150, deadline=None, derandomize=True)
+# derandomize: the default run is reproducible; explore with --hypothesis-seed=N.
+# The example count is the profile's (tests/conftest.py): 40 by default, 150 with --hypothesis-profile=slow.
+SETTINGS = settings(deadline=None, derandomize=True)
 
 
 def pmf(n, allow_zero=True):
