@@ -6,14 +6,16 @@ import subprocess
 import time
 
 import pandas as pd
+import pytest
 
 from sensorplan.studies import engine
 
 AXES = ["omega=1,2,3,5,8", "damping=0.1,0.3,0.5,0.7", "delay_s=0.04"]
-KILLS = 3
 
 
-def test_sigkill_at_random_moments_then_resume(toy, toy_path, tmp_path, cli_exe, same_table, stored_rows):
+# one kill in the default run; three kills in a row (resuming a store that was itself resumed) in the slow set
+@pytest.mark.parametrize("kills", [1, pytest.param(3, marks=pytest.mark.slow)])
+def test_sigkill_at_random_moments_then_resume(kills, toy, toy_path, tmp_path, cli_exe, same_table, stored_rows):
     plan = engine.make_plan(toy, set_items=AXES)
     total = len(plan.tasks)  # 20 points x 2 replicates
     folder = tmp_path / "killed"
@@ -22,7 +24,7 @@ def test_sigkill_at_random_moments_then_resume(toy, toy_path, tmp_path, cli_exe,
         command += ["--set", item]
     rng = random.Random(20261212)
     counts = []
-    for _ in range(KILLS):
+    for _ in range(kills):
         start = stored_rows(folder)
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         target = start + rng.randint(1, 6)  # kill after a random number of new rows...

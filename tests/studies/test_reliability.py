@@ -26,6 +26,7 @@ from sensorplan.studies import cluster
 from sensorplan.studies import store as stores
 
 SLOW_ROWS = ["omega=1,2,3,5", "damping=0.1,0.5", "delay_s=0.3"]  # 8 points x 2 replicates, ~0.3 s a row
+BETWEEN_ROWS = ["omega=1,2,3,5", "damping=0.1,0.5", "delay_s=0.15"]  # the same rows at half the time a row
 
 
 def _command(cli_exe, study, folder, items=(), *extra):
@@ -98,7 +99,7 @@ def _times(frame):
 def test_sigint_between_rows_stops_within_seconds_and_resumes(toy, toy_path, tmp_path, cli_exe, stored_rows,
                                                               same_table):
     folder = tmp_path / "between"
-    command = _command(cli_exe, toy_path, folder, SLOW_ROWS)
+    command = _command(cli_exe, toy_path, folder, BETWEEN_ROWS)
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_rows(stored_rows, folder, 3, process)
     assert process.poll() is None, "the sweep ended before it was interrupted"
@@ -110,7 +111,7 @@ def test_sigint_between_rows_stops_within_seconds_and_resumes(toy, toy_path, tmp
     assert not (folder / "results.sqlite.lock").exists()
     resumed = subprocess.run(command, capture_output=True, text=True, timeout=240)
     assert resumed.returncode == 0, resumed.stderr
-    reference = engine.run_plan(engine.make_plan(toy, set_items=SLOW_ROWS), tmp_path / "reference", quiet=True)
+    reference = engine.run_plan(engine.make_plan(toy, set_items=BETWEEN_ROWS), tmp_path / "reference", quiet=True)
     assert same_table(reference.frame, pd.read_parquet(folder / "results.parquet"))
 
 
