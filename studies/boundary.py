@@ -193,14 +193,14 @@ def _out_folder(argv: list[str]) -> Path | None:
 
 def stored_rows(folder: Path) -> int | None:
     """Rows in ``folder/results.sqlite`` (or its study subfolders), read-only; None if there is none."""
-    from sensorplan.studies import store as stores
+    from sensorplan.studies.store import FILENAME, count_rows
 
     try:
-        files = [folder / stores.FILENAME] if (folder / stores.FILENAME).is_file() else \
-            sorted(folder.glob(f"*/{stores.FILENAME}"))
+        files = [folder / FILENAME] if (folder / FILENAME).is_file() else \
+            sorted(folder.glob(f"*/{FILENAME}"))
         if not files:
             return None
-        return sum(stores.count_rows(f) for f in files)
+        return sum(count_rows(f) for f in files)
     except (OSError, sqlite3.Error, InputError):
         return None
 

@@ -134,13 +134,13 @@ def run_study(args) -> dict:
 
 def report_study(args) -> dict:
     from sensorplan.studies import engine, report
-    from sensorplan.studies import store as stores
+    from sensorplan.studies.store import FILENAME
 
     study = engine.load_study(args.name)
     from sensorplan.models.validation import path_name
 
     out = Path(path_name("--out", args.out))
-    if not (out / stores.FILENAME).is_file() and (out / study.name / stores.FILENAME).is_file():
+    if not (out / FILENAME).is_file() and (out / study.name / FILENAME).is_file():
         out = out / study.name  # the folder of `sensorplan reproduce --out DIR`
     with _writing(out):
         plan, wall, frame = engine.reload_last_run(study, out)

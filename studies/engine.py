@@ -28,9 +28,9 @@ import numpy as np
 
 from sensorplan.models import validation
 from sensorplan.models.errors import INTERRUPT_STATUSES, InputError, Interrupted, SolverInterrupted
-from sensorplan.studies import grid as grids
+from sensorplan.studies import grid
 from sensorplan.studies import registry
-from sensorplan.studies import store as stores
+from sensorplan.studies.store import FILENAME, RESERVED, Store, encode_arrays, export, inspect, table
 from sensorplan.studies.progress import Progress
 from sensorplan.studies.study import Study
 
@@ -139,11 +139,11 @@ def study_grid(study: Study, quick: bool) -> dict:
     ``quick_grid`` take their first value, and axes only in ``quick_grid``
     (e.g. a smaller particle count where ``run`` has a default) are added.
     """
-    full = {name: grids.check_axis(name, values, f"study {study.name}: grid")
+    full = {name: grid.check_axis(name, values, f"study {study.name}: grid")
             for name, values in study.grid.items()}
     if not quick:
         return full
-    quick_axes = {name: grids.check_axis(name, values, f"study {study.name}: quick_grid")
+    quick_axes = {name: grid.check_axis(name, values, f"study {study.name}: quick_grid")
                   for name, values in study.quick_grid.items()}
     return {**{name: quick_axes.get(name, values[:1]) for name, values in full.items()}, **quick_axes}
 
@@ -171,20 +171,20 @@ def make_plan(study: Study, quick: bool = False, set_items: Sequence[str] = (), 
         raise InputError("study", "a study needs a non-empty name")
     base = study_grid(study, quick)
     axes = [*study.grid, *(k for k in study.quick_grid if k not in study.grid)]
-    kinds = {name: grids.axis_kind([*study.grid.get(name, ()), *study.quick_grid.get(name, ())]) for name in axes}
-    overrides = grids.parse_config(grids.read_config(config), kinds, config) if config else {}
-    overrides.update(grids.parse_set(set_items, kinds))
+    kinds = {name: grid.axis_kind([*study.grid.get(name, ()), *study.quick_grid.get(name, ())]) for name in axes}
+    overrides = grid.parse_config(grid.read_config(config), kinds, config) if config else {}
+    overrides.update(grid.parse_set(set_items, kinds))
     if replicates is not None:
-        overrides["replicates"] = grids.check_replicates(replicates, "--replicates")
+        overrides["replicates"] = grid.check_replicates(replicates, "--replicates")
     if seed is not None:
-        overrides["seed"] = grids.check_seed(seed, "--seed")
+        overrides["seed"] = grid.check_seed(seed, "--seed")
     count = overrides.pop("replicates", study.quick_replicates if quick else study.replicates)
-    count = grids.check_replicates(count, f"study {study.name}: replicates")
+    count = grid.check_replicates(count, f"study {study.name}: replicates")
     offset = overrides.pop("seed", 0)
     chosen = {**base, **overrides}
-    grids.check_size(chosen, count, "--set" if set_items else f"--config {config}" if config else "replicates")
+    grid.check_size(chosen, count, "--set" if set_items else f"--config {config}" if config else "replicates")
     base_seed = int(getattr(study, "seed", 0)) + offset
-    return Plan(study, chosen, count, base_seed, quick, grids.tasks(study, chosen, count, base_seed))
+    return Plan(study, chosen, count, base_seed, quick, grid.tasks(study, chosen, count, base_seed))
 
 
 # ------------------------------------------------------------ one task
@@ -200,7 +200,7 @@ def _flatten(point: Mapping, output) -> tuple[dict, dict]:
                 raise TypeError("run()['arrays'] must be a dict of name -> ndarray")
             arrays = {str(k): np.asarray(v) for k, v in value.items()}
             continue
-        if not isinstance(key, str) or key in stores.RESERVED or key in point:
+        if not isinstance(key, str) or key in RESERVED or key in point:
             raise TypeError(f"metric name {key!r} is reserved or collides with an axis")
         if isinstance(value, np.generic):
             value = value.item()
@@ -268,7 +268,7 @@ def execute(study_name: str, run, point: Mapping, seed: int) -> dict:
     try:
         metrics, arrays = _flatten(point, run(dict(point), seed))
         _raise_if_interrupted(metrics)
-        record = {"status": "ok", "metrics": metrics, "arrays": stores.encode_arrays(arrays), "error": None}
+        record = {"status": "ok", "metrics": metrics, "arrays": encode_arrays(arrays), "error": None}
     except SystemExit as exc:  # a study calling sys.exit() must not end the sweep as a success
         record = {"status": "failed", "metrics": {}, "arrays": None,
                   "error": f"run() called sys.exit({exc.code!r})", "traceback": describe_traceback(exc)}
@@ -342,7 +342,7 @@ def check_out(out, study_name: str) -> Path:
     if path.exists() and not path.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
     if path.is_dir():
-        others = [s for s in stores.inspect(path / stores.FILENAME) if s != study_name]
+        others = [s for s in inspect(path / FILENAME) if s != study_name]
         if others:
             raise InputError("--out", f"{out} holds results of study {others[0]!r}; choose another folder")
     parent = next((p for p in [path, *path.parents] if p.exists()), Path("."))
@@ -383,7 +383,7 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
     """
     start = time.perf_counter()
     folder = prepare_out(out, plan.study.name)
-    with stores.Store(folder, writer=True) as store:
+    with Store(folder, writer=True) as store:
         if not resume:
             store.clear(plan.study.name)
         run_id = store.start_run(plan.study.name, plan.describe())
@@ -414,18 +414,18 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
 def stored_rows(plan: Plan, out):
     """The tidy table of ``plan``'s rows stored in ``out`` and the wall time of their last run
     (no rows and None when ``out`` holds no store)."""
-    if not (Path(out) / stores.FILENAME).is_file():
-        return stores.table(plan.study.name, plan.tasks, []), None
-    with stores.Store(out) as store:
+    if not (Path(out) / FILENAME).is_file():
+        return table(plan.study.name, plan.tasks, []), None
+    with Store(out) as store:
         last = store.last_plan(plan.study.name)
         rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})
-    return stores.table(plan.study.name, plan.tasks, rows), (last[1] if last else None)
+    return table(plan.study.name, plan.tasks, rows), (last[1] if last else None)
 
 
-def export_table(store: stores.Store, study_name: str, tasks: Sequence, folder) -> "pd.DataFrame":
+def export_table(store: Store, study_name: str, tasks: Sequence, folder) -> "pd.DataFrame":
     """The tidy table of the stored rows of ``tasks``, written to ``folder`` (results.csv, results.parquet)."""
-    frame = stores.table(study_name, tasks, store.rows(study_name, {t.param_hash for t in tasks}))
-    stores.export(frame, folder)
+    frame = table(study_name, tasks, store.rows(study_name, {t.param_hash for t in tasks}))
+    export(frame, folder)
     return frame
 
 
@@ -435,14 +435,14 @@ def reload_last_run(study: Study, out) -> tuple[dict, float | None, "pd.DataFram
     Raises InputError (``--out``) if ``out`` holds no run of the study.
     """
     folder = Path(out)
-    if not (folder / stores.FILENAME).is_file():
-        raise InputError("--out", f"no {stores.FILENAME} in {folder}; run `sensorplan study run {study.name}` first")
-    with stores.Store(folder) as store:
+    if not (folder / FILENAME).is_file():
+        raise InputError("--out", f"no {FILENAME} in {folder}; run `sensorplan study run {study.name}` first")
+    with Store(folder) as store:
         stored = store.last_plan(study.name)
         if stored is None:
             raise InputError("--out", f"{folder} holds no run of study {study.name!r}")
         plan, wall = stored
-        tasks = grids.tasks(study, plan["grid"], plan["replicates"], plan["base_seed"])
+        tasks = grid.tasks(study, plan["grid"], plan["replicates"], plan["base_seed"])
         return plan, wall, export_table(store, study.name, tasks, folder)
 
 

@@ -1,6 +1,6 @@
 """Discovery: a broken study module is reported and never hides the others."""
 from sensorplan.studies import catalog, engine
-from sensorplan.studies import cli as main_cli
+from sensorplan.studies import cli
 
 
 def test_a_broken_module_is_reported_and_the_rest_still_run(tmp_path, monkeypatch, capfd):
@@ -9,5 +9,5 @@ def test_a_broken_module_is_reported_and_the_rest_still_run(tmp_path, monkeypatc
     studies, broken = engine.discover()
     assert "demo" in studies
     assert broken == {"zz_broken": "fails to import: RuntimeError: half-written study"}
-    assert main_cli.main(["study", "list"]) == 0
+    assert cli.main(["study", "list"]) == 0
     assert "BROKEN module zz_broken" in capfd.readouterr().out

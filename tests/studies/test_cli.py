@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from sensorplan.studies import cli as main_cli
+from sensorplan.studies import cli
 from sensorplan.studies.format import plain
 
 BAD_TOML = "[grid\nomega = [1]\n"
@@ -62,7 +62,7 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(case, toy_path, tmp_pat
     if args[0] != "study":
         args = ["study", "run", str(toy_path), "--out", str(tmp_path / "out"), *args]
     try:
-        code = main_cli.main(args)
+        code = cli.main(args)
     except SystemExit as exc:  # argparse usage errors
         code = exc.code
     out, err = capfd.readouterr()
@@ -166,18 +166,18 @@ STUDY = Study(name="breaks", description="fails at one point", grid={"x": [1, 2,
 def test_a_sweep_with_failed_rows_exits_4_and_names_them(tmp_path, capfd):
     study = tmp_path / "breaks.py"
     study.write_text(FAILING_STUDY)
-    code = main_cli.main(["study", "run", str(study), "--out", str(tmp_path / "o"), "--quiet", "--json"])
+    code = cli.main(["study", "run", str(study), "--out", str(tmp_path / "o"), "--quiet", "--json"])
     captured = capfd.readouterr()
     assert code == 4
     assert "1 rows failed" in captured.err and '{"x":2}' in captured.err and "the method broke" in captured.err
     result = json.loads(captured.out)
     assert result["rows_failed"] == 1 and result["rows_ok"] == 2
-    assert "4 a sweep" in " ".join(main_cli.build_parser().format_help().split())
+    assert "4 a sweep" in " ".join(cli.build_parser().format_help().split())
 
 
 def test_strict_exits_1_when_a_claim_is_not_reproduced(toy_path, tmp_path, capfd):
     # the quick toy grid has one damping value, so "less damping keeps more energy" has no pairs
-    code = main_cli.main(["study", "run", str(toy_path), "--quick", "--out", str(tmp_path / "o"), "--quiet",
+    code = cli.main(["study", "run", str(toy_path), "--quick", "--out", str(tmp_path / "o"), "--quiet",
                           "--strict", "--json"])
     result = json.loads(capfd.readouterr().out)
     assert code == 1 and not all(c["reproduced"] for c in result["claims"])

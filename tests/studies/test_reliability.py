@@ -23,7 +23,7 @@ import pytest
 from sensorplan.models.errors import INTERRUPT_STATUSES, InputError
 from sensorplan.studies import engine
 from sensorplan.studies import cluster
-from sensorplan.studies import store as stores
+from sensorplan.studies.store import export
 
 SLOW_ROWS = ["omega=1,2,3,5", "damping=0.1,0.5", "delay_s=0.3"]  # 8 points x 2 replicates, ~0.3 s a row
 
@@ -243,14 +243,14 @@ def test_concurrent_exports_never_collide(toy, tmp_path):
     outcome = engine.run_plan(engine.make_plan(toy, quick=True), tmp_path, quiet=True)
     errors = []
 
-    def export():
+    def export_repeatedly():
         try:
             for _ in range(25):
-                stores.export(outcome.frame, tmp_path)
+                export(outcome.frame, tmp_path)
         except Exception as exc:  # noqa: BLE001 - collected for the assertion
             errors.append(exc)
 
-    threads = [threading.Thread(target=export) for _ in range(4)]
+    threads = [threading.Thread(target=export_repeatedly) for _ in range(4)]
     for thread in threads:
         thread.start()
     for thread in threads:

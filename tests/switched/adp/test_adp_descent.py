@@ -86,17 +86,17 @@ def test_study_sensor_rows_and_claim():
     gap against bonmin; the nonlinear claim reads them."""
     import pandas as pd
 
-    from sensorplan.studies.catalog import hybrid_adp as study
+    from sensorplan.studies.catalog import hybrid_adp
 
     point = {"horizon": 20, "variant": "default", "learning_rate": 5e-2, "critic_width": 30, "max_cycles": 2,
              "problem": "sensor"}
-    assert study.run({**point, "learning_rate": 50.0}, 1) == {"skipped": True}
-    row = study.run(point, 1)
+    assert hybrid_adp.run({**point, "learning_rate": 50.0}, 1) == {"skipped": True}
+    row = hybrid_adp.run(point, 1)
     assert row["monotone"] and row["cycles"] == 2 and len(row["arrays"]["cost_per_cycle"]) == 3
     assert row["final_gap"] >= -1e-6  # bonmin's cost is the reference optimum
     frame = pd.DataFrame([{**point, **{k: v for k, v in row.items() if k != "arrays"}},
                           {**point, "learning_rate": 50.0, "skipped": True}])
-    flags = study._sensor_within_two_percent(frame)
+    flags = hybrid_adp._sensor_within_two_percent(frame)
     assert flags.iloc[0] == (row["final_gap"] <= 0.02) and pd.isna(flags.iloc[1])  # the skipped row is not a seed
 
 
