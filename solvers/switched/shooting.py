@@ -147,26 +147,64 @@ def _decode(problem: SwitchedLQ, sol):
     return np.argmax(w, axis=1) + 1, u, w
 
 
-def solve_minlp(problem: SwitchedLQ, time_limit_s: float = 120.0, upper_bound: float | None = None):
+def _warm_start_guess(problem: SwitchedLQ, start: SwitchedTrajectory) -> dict:
+    """The MIQP variables of a feasible trajectory: one-hot ``w``, ``xi_i``/``u_i`` zero off its mode."""
+    guess = {"x": start.x, "w": np.eye(problem.n_modes)[start.modes - 1]}
+    for i in range(problem.n_modes):
+        on = (start.modes == i + 1)[:, None]
+        guess[f"xi{i + 1}"] = np.where(on, start.x[:-1], 0.0)
+        guess[f"u{i + 1}"] = np.where(on, start.u, 0.0)
+    return guess
+
+
+def solve_minlp(problem: SwitchedLQ, time_limit_s: float = 120.0, upper_bound: float | None = None,
+                warm_start: SwitchedTrajectory | None = None):
     """Free modes by bonmin (B-BB) on the convex disaggregated MIQP.
+
+    Parameters
+    ----------
+    time_limit_s : float
+        bonmin's wall-clock limit (s).
+    upper_bound : float, optional
+        Cost used for the big-M bounds; default the warm start's cost, else the best single-mode LQR.
+    warm_start : SwitchedTrajectory, optional
+        A feasible trajectory (e.g. :func:`sensorplan.solvers.switched.sdre.solve_sdre`):
+        bonmin's initial point, and its cost is bonmin's cutoff (nodes that
+        cannot beat it are pruned) and the incumbent if bonmin finds nothing better.
 
     Returns
     -------
     SwitchedTrajectory
-        ``upper_bound`` is the MIQP objective (a feasible cost); ``status``
-        bonmin's. Raises SolverError when bonmin fails.
+        ``status`` is bonmin's (``SUCCESS``: optimal within a relative gap of
+        1e-6; ``LIMIT_EXCEEDED``: time limit, nothing proved beyond the
+        returned incumbent). ``upper_bound`` is the returned trajectory's cost;
+        ``method`` is ``"minlp"`` when bonmin's point is returned and
+        ``"minlp (warm start)"`` when the incumbent is the warm start. Raises
+        SolverError when bonmin fails without a warm start.
     """
     start = time.perf_counter()
-    ub = _upper_bound(problem) if upper_bound is None else float(upper_bound)
-    m_x, m_u = big_m_bounds(problem, ub)
+    if upper_bound is None:
+        upper_bound = warm_start.cost if warm_start is not None else _upper_bound(problem)
+    m_x, m_u = big_m_bounds(problem, float(upper_bound))
     ocp = disaggregated_ocp(problem, m_x, m_u, discrete=True)
+    options = {"bonmin.time_limit": float(time_limit_s), "bonmin.algorithm": "B-BB",
+               "bonmin.allowable_gap": 0.0, "bonmin.allowable_fraction_gap": 1e-6}
     guess = {"w": np.eye(problem.n_modes)[0]}
-    sol = ocp.solve(params={"x0": problem.x0}, guess=guess, solver="bonmin",
-                    options={"bonmin.time_limit": float(time_limit_s), "bonmin.algorithm": "B-BB",
-                             "bonmin.allowable_gap": 0.0, "bonmin.allowable_fraction_gap": 1e-10})
+    if warm_start is not None:
+        guess = _warm_start_guess(problem, warm_start)
+        options["bonmin.cutoff"] = float(warm_start.cost) * (1.0 + 1e-9) + 1e-12
+    sol = ocp.solve(params={"x0": problem.x0}, guess=guess, solver="bonmin", options=options,
+                    strict=warm_start is None)
+    elapsed = time.perf_counter() - start
     modes, u, _ = _decode(problem, sol)
-    return trajectory(problem, "minlp", modes, u, sol.status, time.perf_counter() - start,
-                      upper_bound=float(sol.cost))
+    if warm_start is not None and "INFEASIBLE" in sol.status.upper():  # nothing beats the cutoff
+        return trajectory(problem, "minlp (warm start)", warm_start.modes, warm_start.u,
+                          "SUCCESS (no solution below the warm start)", elapsed,
+                          upper_bound=float(warm_start.cost))
+    if warm_start is None or (sol.success and problem.cost(modes, u) <= warm_start.cost):
+        return trajectory(problem, "minlp", modes, u, sol.status, elapsed, upper_bound=problem.cost(modes, u))
+    return trajectory(problem, "minlp (warm start)", warm_start.modes, warm_start.u, sol.status, elapsed,
+                      upper_bound=float(warm_start.cost))
 
 
 def solve_relaxed(problem: SwitchedLQ, upper_bound: float | None = None):

@@ -15,27 +15,59 @@ methods other than ``exact`` also report ``exact_cost`` and ``relative_gap``
 """
 from __future__ import annotations
 
+import argparse
 import json
+import sys
+import threading
+import time
 from pathlib import Path
+
+import numpy as np
 
 from sensorplan.models import validation
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, chapter6_example
+from sensorplan.solvers.switched.pruning import PRUNING
 
 NAME = "switched-lq"
 HELP = "switched LQ problem of Section 6.3 (6.15)-(6.18): exact, SDRE, multiple shooting, MINLP, relaxation"
 
 
+class _Heartbeat:
+    """A line ``label: running, t s`` on stderr every ``every_s`` seconds while a blocking solve runs."""
+
+    def __init__(self, label: str, every_s: float = 5.0):
+        self.label, self.every_s = label, every_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        start = time.perf_counter()
+        while not self._stop.wait(self.every_s):
+            print(f"{self.label}: running, {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+
+def _solve_exact(problem, args):
+    from sensorplan.solvers.switched.exact import solve_exact, stderr_progress
+
+    return solve_exact(problem, slack=args.slack, pruning=args.pruning, max_set_size=args.max_set_size,
+                       progress=None if args.json_quiet else stderr_progress())
+
+
 def _exact(problem, args):
-    from sensorplan.solvers.switched.exact import solve_exact
-
-    return solve_exact(problem).to_dict()
+    return _solve_exact(problem, args).to_dict()
 
 
-def _with_gap(problem, result: dict) -> dict:
-    from sensorplan.solvers.switched.exact import solve_exact
-
-    exact = solve_exact(problem)
+def _with_gap(problem, result: dict, args) -> dict:
+    exact = _solve_exact(problem, args)
     result["exact_cost"] = float(exact.cost)
     scale = abs(exact.cost) if exact.cost else 1.0
     result["relative_gap"] = (result["cost"] - exact.cost) / scale
@@ -47,33 +79,44 @@ def _with_gap(problem, result: dict) -> dict:
 def _sdre(problem, args):
     from sensorplan.solvers.switched.sdre import solve_sdre
 
-    return _with_gap(problem, solve_sdre(problem).to_dict())
+    return _with_gap(problem, solve_sdre(problem).to_dict(), args)
 
 
 def _shooting(problem, args):
     from sensorplan.solvers.switched.shooting import fixed_sequence_qp
-    from sensorplan.solvers.switched.exact import solve_exact
 
-    return _with_gap(problem, fixed_sequence_qp(problem, solve_exact(problem).modes).to_dict())
+    return _with_gap(problem, fixed_sequence_qp(problem, _solve_exact(problem, args).modes).to_dict(), args)
 
 
 def _minlp(problem, args):
-    from sensorplan.solvers.switched.shooting import solve_minlp
+    from sensorplan.solvers.switched.sdre import solve_sdre
+    from sensorplan.solvers.switched.shooting import solve_minlp, solve_relaxed
 
-    return _with_gap(problem, solve_minlp(problem).to_dict())
+    warm = {"sdre": lambda: solve_sdre(problem), "exact": lambda: _solve_exact(problem, args),
+            "none": lambda: None}[args.warm_start]()
+    with _Heartbeat("minlp (bonmin)"):
+        result = solve_minlp(problem, time_limit_s=args.time_limit, warm_start=warm).to_dict()
+    # the convex relaxation's optimum: a proven lower bound whatever bonmin's status
+    result["lower_bound"] = solve_relaxed(problem, upper_bound=result["cost"]).lower_bound
+    return _with_gap(problem, result, args)
 
 
 def _relaxed(problem, args):
     from sensorplan.solvers.switched.shooting import solve_relaxed
 
-    return _with_gap(problem, solve_relaxed(problem).to_dict())
+    return _with_gap(problem, solve_relaxed(problem).to_dict(), args)
 
 
 METHODS = {"exact": _exact, "sdre": _sdre, "shooting": _shooting, "minlp": _minlp, "relaxed": _relaxed}
 
 try:  # hybrid ADP (the "adp" area) plugs in when present
     from sensorplan.solvers.switched.adp.hybrid import solve_for_cli
-    METHODS["adp"] = lambda problem, args: _with_gap(problem, solve_for_cli(problem, seed=args.seed))
+    def _adp(problem, args):
+        with _Heartbeat("adp"):
+            result = solve_for_cli(problem, seed=args.seed)
+        return _with_gap(problem, result, args)
+
+    METHODS["adp"] = _adp
 except ImportError:  # pragma: no cover - depends on the installed areas
     pass
 
@@ -85,6 +128,42 @@ def add_arguments(parser) -> None:
     parser.add_argument("--horizon", metavar="N", help="horizon N (default: the problem's, 100)")
     parser.add_argument("--x0", metavar="X1,X2,...", help="initial state (default [0.5596, -0.6387])")
     parser.add_argument("--seed", type=int, default=0, help="seed (stochastic methods: adp)")
+    parser.add_argument("--slack", type=_positive_float("--slack"), default=1e-10,
+                        help="exact: relative pruning slack per step for n >= 3 (default 1e-10; "
+                             "larger values = relaxed mode, see lower_bound)")
+    parser.add_argument("--pruning", choices=PRUNING, default="exact", help="exact: pruning test")
+    parser.add_argument("--max-set-size", type=_positive_int("--max-set-size"), default=None,
+                        help="exact: cap on |H_k| (the step's slack grows 10x until it fits, up to 0.1)")
+    parser.add_argument("--time-limit", type=_positive_float("--time-limit"), default=120.0,
+                        help="minlp: bonmin's time limit in seconds (default 120)")
+    parser.add_argument("--warm-start", choices=("sdre", "exact", "none"), default="sdre",
+                        help="minlp: bonmin's starting point and cutoff (default sdre)")
+    parser.add_argument("--quiet", dest="json_quiet", action="store_true",
+                        help="no progress lines on stderr")
+
+
+def _positive_float(name):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if not (np.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{name}: expected a positive number, got {text!r}")
+        return value
+    return parse
+
+
+def _positive_int(name):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected an integer, got {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{name}: expected a positive integer, got {text!r}")
+        return value
+    return parse
 
 
 def load_problem(path: str) -> SwitchedLQ:

@@ -22,7 +22,7 @@ CASES = ([(s, 2, 2, 12) for s in range(6)] + [(s, 3, 2, 7) for s in range(6, 10)
 @pytest.mark.parametrize("seed,modes,states,horizon", CASES)
 def test_exact_equals_brute_force(seed, modes, states, horizon):
     problem = random_switched_lq(seed, n_modes=modes, n_states=states, N=horizon)
-    exact = solve_exact(problem, eps=1e-12)
+    exact = solve_exact(problem, slack=5e-11)
     reference, _ = brute_force(problem)
     assert abs(exact.cost - reference) <= 1e-9 * reference
     assert exact.lower_bound <= reference * (1 + 1e-12) and exact.upper_bound >= reference * (1 - 1e-12)
@@ -159,7 +159,7 @@ def test_api_bad_input_names_field():
 def test_relaxed_pruning_3d_is_certified():
     problem = random_switched_lq(0, n_modes=3, n_states=3, N=5)
     reference, _ = brute_force(problem)
-    relaxed = solve_exact(problem, eps=0.05, use_lmi=True)
+    relaxed = solve_exact(problem, slack=0.05, pruning="lmi")
     assert relaxed.lower_bound <= reference * (1 + 1e-12) <= relaxed.upper_bound * (1 + 2e-12)
     assert abs(relaxed.cost - relaxed.upper_bound) <= 1e-9 * reference
     assert np.all(relaxed.slack <= 0.05 + 1e-12)
@@ -169,7 +169,7 @@ def test_lmi_pruning_keeps_envelope_within_slack():
     rng = np.random.default_rng(8)
     G = rng.standard_normal((40, 3, 3))
     P = G @ np.swapaxes(G, 1, 2) + 0.5 * np.eye(3)
-    stats = prune(P, eps=0.02, use_lmi=True)
+    stats = prune(P, slack=0.02, method="lmi")
     X = rng.standard_normal((20000, 3))
     full = np.einsum("si,aij,sj->as", X, P, X).min(0)
     pruned = np.einsum("si,aij,sj->as", X, P[stats.keep], X).min(0)

@@ -1,0 +1,548 @@
+"""Pruning a set of quadratic forms without changing ``min_a x' P_a x`` (up to a stated slack).
+
+The exact switched-LQR value function is ``V(x) = min_{P in H} x'Px``
+(:mod:`sensorplan.solvers.switched.exact`); a matrix ``P_a`` is *redundant*
+when the others already lie below it in every direction. The tests here are
+hand-written (no library decides this covering problem):
+
+* ``"dominance"`` -- ``P_a`` dropped when a single other ``P_b <= P_a`` (Loewner);
+  exact but weak (sets grow nearly as ``M^N`` in 3-D).
+* 2-D arc cover (exact, slack 0): ``{x : x'(P_b - P_a)x <= 0}`` is a double arc
+  of directions; ``P_a`` is redundant iff the arcs of the others cover the
+  circle. All candidate/witness pairs are swept at once (sort starts, running
+  maximum of ends).
+* ``"sphere"`` (any ``n >= 2``, the default for ``n >= 3``): a spatial branch and
+  bound over the directions. By homogeneity it suffices to check the ``n`` faces
+  ``{y : y_i = 1, |y_j| <= 1}`` of the cube (one per antipodal pair), split
+  into boxes. On a box with centre ``c`` and half-widths ``h`` (``h_i = 0``),
+  ``E = P_b - P_a`` satisfies the rigorous bound
+
+      max_box y'Ey <= c'Ec + 2 sum_k h_k |(Ec)_k| + sum_kl h_k h_l |E_kl|,
+
+  so the box is *covered* when that bound is ``<= s lambda_min(P_a)`` (``|y| >= 1``
+  on a face) minus a round-off guard, for one ``P_b``; ``P_a`` is *needed* when at
+  a centre it beats every other by more than ``(s/2) lambda_min(P_a) |c|^2``;
+  other boxes are split in two along every free coordinate. Every point either
+  has a witness below ``P_a`` (covered by a small enough box, margin
+  ``s lambda_min``) or is near a point where ``P_a`` wins by ``s/2``: the search
+  terminates, and is necessary and sufficient up to the slack ``s``. A removed
+  ``P_a`` satisfies ``min_{kept} x'P x <= x'P_a x + s lambda_min(P_a)|x|^2 <=
+  (1 + s) x'P_a x``; removals are re-certified against the final kept set, so
+  slack does not chain. The lower-bound proof is in docs/switched.md.
+* ``"lmi"`` -- the older sufficient certificate: a convex combination of kept
+  matrices ``<= (1 + eps) P_a`` (pairs by generalised eigenvalues, larger sets
+  by an LMI in cvxpy), with a necessity screen by sampling.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+ROUND_OFF = 64 * np.finfo(float).eps  # relative guard on a computed quadratic-form bound
+
+
+@dataclass
+class PruneStats:
+    """What one pruning call did.
+
+    Attributes
+    ----------
+    keep : ndarray of int
+        Indices of the kept matrices.
+    slack : float
+        Certified relative slack: ``min_{kept} x'Px <= (1 + slack) min_{all} x'Px``.
+    undecided : int
+        Matrices kept only because the search hit its depth or box budget.
+    """
+
+    keep: np.ndarray
+    slack: float = 0.0
+    undecided: int = 0
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def forms(P: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``F[a, s] = X[s]' P[a] X[s]`` for ``P`` (K, n, n) and ``X`` (S, n) (one matrix product)."""
+    n = X.shape[1]
+    return P.reshape(len(P), n * n) @ (X[:, :, None] * X[:, None, :]).reshape(len(X), n * n).T
+
+
+def necessary_at_samples(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float = 0.0,
+                         relative: float = 0.0, block: int = 1024) -> np.ndarray:
+    """:func:`sampled_necessary` over the directions ``X`` (S, n), in blocks of samples."""
+    n = X.shape[1]
+    flat = P.reshape(len(P), n * n).T
+    necessary = np.zeros(len(P), dtype=bool)
+    for lo in range(0, len(X), block):
+        x = X[lo:lo + block]
+        necessary |= sampled_necessary((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
+                                       margin, relative)
+    return necessary
+
+
+def sampled_necessary(G: np.ndarray, margin: np.ndarray | float = 0.0, relative: float = 0.0) -> np.ndarray:
+    """True where matrix ``a`` beats all others at a sample by more than ``margin[a] + relative G[s, a]``.
+
+    ``G[s, a] = x_s' P_a x_s`` (unit ``x_s``; samples along rows, so the
+    reductions run over contiguous memory); such a matrix cannot be removed by
+    any certificate with that slack, so it is kept without a test.
+    """
+    K = G.shape[1]
+    if K == 1:
+        return np.ones(1, dtype=bool)
+    rows = np.arange(len(G))
+    best = np.argmin(G, axis=1)
+    lowest = G[rows, best].copy()
+    G[rows, best] = np.inf
+    second = G.min(axis=1)
+    G[rows, best] = lowest
+    strict = second - lowest > np.broadcast_to(margin, (K,))[best] + relative * lowest
+    necessary = np.zeros(K, dtype=bool)
+    necessary[best[strict]] = True
+    return necessary
+
+
+def sphere_directions(n: int, count: int, seed: int = 12345) -> np.ndarray:
+    """Unit vectors: the axes and ``count`` seeded random directions."""
+    x = np.random.default_rng(seed).standard_normal((count, n))
+    return np.vstack([np.eye(n), x / np.linalg.norm(x, axis=1, keepdims=True)])
+
+
+def dominance(P: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """Indices kept after removing matrices ``P_a >= P_b`` (b != a, exact up to round-off)."""
+    alive = np.ones(len(P), dtype=bool)
+    scale = np.max(np.abs(P), axis=(1, 2))
+    for a in np.argsort(-np.trace(P, axis1=1, axis2=2)):
+        others = np.flatnonzero(alive)
+        others = others[others != a]
+        if len(others) and np.any(np.linalg.eigvalsh(P[a] - P[others])[:, 0] >= -tol * scale[a]):
+            alive[a] = False
+    return np.flatnonzero(alive)
+
+
+# ----------------------------------------------------------------------------- 2-D arc cover
+
+def _arcs(D: np.ndarray):
+    """Arcs ``{theta : x(theta)' D x(theta) <= 0}``, ``theta = 2 t``, ``x = (cos t, sin t)``.
+
+    ``D`` (..., 2, 2). Returns ``start`` (in [0, 2 pi)), ``end`` (``end >= start``),
+    and the masks ``full`` (the whole circle) and ``empty``;
+    ``x'Dx = alpha + r cos(theta - phi)``.
+    """
+    a, b, c = D[..., 0, 0], D[..., 0, 1], D[..., 1, 1]
+    alpha, half = 0.5 * (a + c), 0.5 * (a - c)
+    r = np.hypot(half, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(r > 1e-300, -alpha / r, np.where(alpha <= 0.0, np.inf, -np.inf))
+    full = ratio >= 1.0
+    empty = ratio <= -1.0
+    width = np.arccos(np.clip(ratio, -1.0, 1.0))
+    start = np.mod(np.arctan2(b, half) + width, 2.0 * np.pi)
+    end = start + (2.0 * np.pi - 2.0 * width)
+    return start, end, full, empty
+
+
+def arcs_cover(D: np.ndarray) -> np.ndarray:
+    """Per row ``r``: whether ``min_j x' D[r, j] x <= 0`` on the whole circle; ``D`` (R, J, 2, 2).
+
+    One sort-and-sweep for all rows: empty arcs are parked after ``2 pi``;
+    an arc that wraps past ``2 pi`` also covers ``[0, end - 2 pi]``.
+    """
+    two_pi = 2.0 * np.pi
+    start, end, full, empty = _arcs(D)
+    start = np.where(empty, 3.0 * two_pi, start)
+    end = np.where(empty, -1.0, end)
+    order = np.argsort(start, axis=1)
+    start = np.take_along_axis(start, order, axis=1)
+    end = np.take_along_axis(end, order, axis=1)
+    reach0 = np.maximum(0.0, np.max(end, axis=1, keepdims=True) - two_pi)
+    reach = np.maximum.accumulate(np.concatenate([reach0, end], axis=1), axis=1)
+    gap_free = np.all((start <= reach[:, :-1]) | (start > two_pi), axis=1)
+    return np.any(full, axis=1) | (gap_free & (reach[:, -1] >= two_pi))
+
+
+def _cover_chunks(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarray, budget: int = 2_000_000):
+    """``arcs_cover`` of every candidate against the same witness set, in memory-bounded chunks."""
+    covered = np.zeros(len(candidates), dtype=bool)
+    if len(witnesses) == 0 or len(candidates) == 0:
+        return covered
+    step = max(1, budget // len(witnesses))
+    W = P[witnesses]
+    for lo in range(0, len(candidates), step):
+        block = candidates[lo:lo + step]
+        covered[lo:lo + step] = arcs_cover(W[None] - P[block][:, None])
+    return covered
+
+
+def _local_witnesses(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarray, X: np.ndarray,
+                     window: float = 0.01, far: int = 48, block: int = 1024):
+    """Per candidate, the witnesses lowest at the samples where it is within ``window`` of their
+    envelope, and at ``far`` evenly spread samples: the pieces a cover most likely needs.
+
+    Returns a list of (candidate positions, witness index array (rows, width)) groups.
+    """
+    n = X.shape[1]
+    flat_w = P[witnesses].reshape(len(witnesses), n * n).T
+    flat_c = P[candidates].reshape(len(candidates), n * n).T
+    spread = np.zeros(len(X), dtype=bool)
+    spread[np.linspace(0, len(X) - 1, far).astype(int)] = True
+    keys = []
+    for lo in range(0, len(X), block):
+        x = X[lo:lo + block]
+        outer = (x[:, :, None] * x[:, None, :]).reshape(len(x), n * n)
+        values = outer @ flat_w
+        lowest = np.argmin(values, axis=1)
+        envelope = values[np.arange(len(x)), lowest]
+        near = (outer @ flat_c) <= (1.0 + window) * envelope[:, None]
+        near |= spread[lo:lo + block, None]
+        sample, cand = np.nonzero(near)
+        keys.append(np.unique(cand.astype(np.int64) * len(witnesses) + lowest[sample]))
+    keys = np.unique(np.concatenate(keys))
+    cand, wit = keys // len(witnesses), keys % len(witnesses)
+    counts = np.bincount(cand, minlength=len(candidates))
+    width = int(counts.max())
+    table = np.repeat(wit[np.searchsorted(cand, np.arange(len(candidates)))][:, None], width, axis=1)
+    slot = np.arange(len(keys)) - np.searchsorted(cand, cand)
+    table[cand, slot] = wit
+    return witnesses[table]
+
+
+def prune_2d(P: np.ndarray) -> PruneStats:
+    """Exact pruning in 2-D by arc covering; slack 0.
+
+    Matrices that are the strict minimum at a sampled direction are necessary
+    and kept; all others are first tested at once against the necessary ones
+    lowest near them (:func:`_local_witnesses`), then against all necessary ones
+    (covering by a subset of the kept set proves redundancy), and the few left
+    one by one against every matrix still kept. Exact covering is transitive,
+    so the one-by-one removals need no re-certification.
+    """
+    t = np.linspace(0.0, np.pi, int(min(max(256, 2 * len(P)), 8192)), endpoint=False)
+    X = np.stack([np.cos(t), np.sin(t)], axis=1)
+    necessary = necessary_at_samples(P, X)
+    alive = np.ones(len(P), dtype=bool)
+    candidates = np.flatnonzero(~necessary)
+    witnesses = np.flatnonzero(necessary)
+    if len(candidates) and len(witnesses):
+        local = _local_witnesses(P, candidates, witnesses, X)
+        covered = np.zeros(len(candidates), dtype=bool)
+        step = max(1, 2_000_000 // local.shape[1])
+        for lo in range(0, len(candidates), step):
+            covered[lo:lo + step] = arcs_cover(P[local[lo:lo + step]] - P[candidates[lo:lo + step], None])
+        alive[candidates[covered]] = False
+        candidates = candidates[~covered]
+    covered = _cover_chunks(P, candidates, witnesses)
+    alive[candidates[covered]] = False
+    rest = candidates[~covered]
+    for a in rest[np.argsort(-np.trace(P[rest], axis1=1, axis2=2))]:
+        others = np.flatnonzero(alive)
+        others = others[others != a]
+        if len(others) and arcs_cover((P[others] - P[a])[None])[0]:
+            alive[a] = False
+    return PruneStats(np.flatnonzero(alive), 0.0)
+
+
+# ----------------------------------------------------------------------------- sphere branch and bound
+
+COVERED, NEEDED, UNDECIDED = 1, -1, 0
+
+
+def _face_boxes(n: int, grid: int):
+    """Level-0 boxes: ``grid^(n-1)`` per face ``y_face = 1``; integer corner index per free coordinate."""
+    cells = np.stack(np.meshgrid(*[np.arange(grid)] * (n - 1), indexing="ij"), -1).reshape(-1, n - 1)
+    face = np.repeat(np.arange(n), len(cells))
+    return face, np.tile(cells, (n, 1))
+
+
+def _geometry(face: np.ndarray, cell: np.ndarray, per_side: int, n: int):
+    """Centres ``c`` and half-widths ``h`` (B, n) of boxes on the faces, ``per_side`` boxes per side."""
+    free = np.array([[d for d in range(n) if d != f] for f in range(n)])
+    rows = np.arange(len(face))[:, None]
+    c = np.zeros((len(face), n))
+    h = np.zeros((len(face), n))
+    c[rows, free[face]] = -1.0 + (2.0 * cell + 1.0) / per_side
+    h[rows, free[face]] = 1.0 / per_side
+    c[np.arange(len(face)), face] = 1.0
+    return c, h
+
+
+def _box_points(c: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Centre and corners of each box, shape (B, 1 + 2^(n-1), n)."""
+    n = c.shape[1]
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=n)))
+    corners = c[:, None, :] + signs[None] * h[:, None, :]
+    return np.concatenate([c[:, None, :], corners], axis=1)
+
+
+def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, budget: int = 2_000_000):
+    """Per box and point the lowest witness and its value, and (``second``) the next lowest.
+
+    ``points`` (B, p, n) -> ``index``, ``value`` of shape (B, p, 2) (a chunked matrix product).
+    """
+    B, p, n = points.shape
+    flat_w = witnesses.reshape(len(witnesses), n * n).T
+    outer = (points[..., :, None] * points[..., None, :]).reshape(B * p, n * n)
+    index = np.zeros((B * p, 2), dtype=int)
+    value = np.full((B * p, 2), np.inf)
+    step = max(1, budget // len(witnesses))
+    for lo in range(0, B * p, step):
+        values = outer[lo:lo + step] @ flat_w
+        rows = np.arange(len(values))
+        best = np.argmin(values, axis=1)
+        index[lo:lo + step, 0], value[lo:lo + step, 0] = best, values[rows, best]
+        if second and values.shape[1] > 1:
+            values[rows, best] = np.inf
+            runner = np.argmin(values, axis=1)
+            index[lo:lo + step, 1], value[lo:lo + step, 1] = runner, values[rows, runner]
+    return index.reshape(B, p, 2), value.reshape(B, p, 2)
+
+
+def _upper_bound(E: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``>= max_{|y - c| <= h} y'Ey`` (elementwise box), ``E`` (R, p, n, n), ``c``, ``h`` (R, n) -> (R, p)."""
+    Ec = np.einsum("rpkl,rl->rpk", E, c)
+    return (np.einsum("rpk,rk->rp", Ec, c) + 2.0 * np.einsum("rpk,rk->rp", np.abs(Ec), h)
+            + np.einsum("rk,rpkl,rl->rp", h, np.abs(E), h))
+
+
+def _split(row_cand: np.ndarray, face: np.ndarray, cell: np.ndarray):
+    """Each box into ``2^(n-1)`` children (halving every free coordinate)."""
+    children = np.array(list(itertools.product((0, 1), repeat=cell.shape[1])))
+    count = len(children)
+    return (np.repeat(row_cand, count), np.repeat(face, count),
+            2 * np.repeat(cell, count, axis=0) + np.tile(children, (len(cell), 1)))
+
+
+def _unique_boxes(face: np.ndarray, cell: np.ndarray, per_side: int):
+    """Distinct boxes among the rows (boxes are shared by candidates) and each row's box."""
+    n_free = cell.shape[1]
+    if float(per_side) ** n_free * (n_free + 1) < 2.0 ** 62:
+        key = face.astype(np.int64)
+        for j in range(n_free):
+            key = key * per_side + cell[:, j]
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    else:
+        _, first, inverse = np.unique(np.column_stack([face, cell]), axis=0, return_index=True,
+                                      return_inverse=True)
+    return face[first], cell[first], inverse.reshape(-1)
+
+
+def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, exclude=None,
+                 grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000) -> np.ndarray:
+    """Branch and bound: is each candidate covered by the witnesses up to ``slack``?
+
+    Parameters
+    ----------
+    candidates : ndarray, shape (C, n, n)
+    witnesses : ndarray, shape (J, n, n)
+    slack : float
+        Relative slack ``s > 0`` (see the module docstring).
+    exclude : ndarray of int, shape (C,), optional
+        Index of the candidate itself among the witnesses (-1: not there).
+    grid : int, optional
+        Level-0 boxes per side of each face.
+    max_depth, max_boxes : int
+        Split levels, and open boxes per candidate, before giving up (UNDECIDED).
+
+    Returns
+    -------
+    status : ndarray of int, shape (C,)
+        ``COVERED`` (``min_j x'W_j x <= x'P x + s lambda_min(P) |x|^2`` for all
+        ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
+        than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
+    """
+    C, n = len(candidates), candidates.shape[1]
+    exclude = np.full(C, -1) if exclude is None else np.asarray(exclude)
+    status = np.full(C, UNDECIDED)
+    if len(witnesses) - (exclude >= 0).astype(int).min(initial=0) <= 0:
+        status[:] = NEEDED
+        return status
+    grid = grid or {2: 16, 3: 8, 4: 4}.get(n, 2)
+    lam = np.linalg.eigvalsh(candidates)[:, 0] * (1.0 - 1e-9)
+    guard = ROUND_OFF * n * (np.max(np.abs(candidates), axis=(1, 2)) + np.max(np.abs(witnesses)))
+    face, cell = _face_boxes(n, grid)
+    row_cand = np.repeat(np.arange(C), len(face))
+    face, cell = np.tile(face, C), np.tile(cell, (C, 1))
+    per_side = grid
+    for _ in range(max_depth):
+        box_face, box_cell, box = _unique_boxes(face, cell, per_side)
+        c_box, h_box = _geometry(box_face, box_cell, per_side, n)
+        second = bool(np.any(exclude >= 0))
+        index, value = _two_lowest(c_box[:, None], witnesses, second)
+        own = index[box, 0, 0] == exclude[row_cand]
+        local = np.where(own, index[box, 0, 1], index[box, 0, 0])
+        env_centre = np.where(own, value[box, 0, 1], value[box, 0, 0])
+        c, h = c_box[box], h_box[box]
+        P = candidates[row_cand]
+        own_centre = np.einsum("ri,rij,rj->r", c, P, c)
+        needed_row = env_centre - own_centre > 0.5 * slack * lam[row_cand] * np.sum(c * c, axis=1)
+        status[np.unique(row_cand[needed_row])] = NEEDED
+        threshold = slack * lam[row_cand] - guard[row_cand] * np.sum((np.abs(c) + h) ** 2, axis=1)
+        covered_row = _upper_bound(witnesses[local][:, None] - P[:, None], c, h)[:, 0] <= threshold
+        retry = np.flatnonzero(~covered_row & ~needed_row)  # try the lowest witnesses at the corners
+        if len(retry):
+            boxes, back = np.unique(box[retry], return_inverse=True)
+            corner_index, _ = _two_lowest(_box_points(c_box[boxes], h_box[boxes])[:, 1:], witnesses, second)
+            corner_index = corner_index[back.reshape(-1)]
+            own = corner_index[..., 0] == exclude[row_cand[retry], None]
+            corner = np.where(own, corner_index[..., 1], corner_index[..., 0])
+            bound = _upper_bound(witnesses[corner] - P[retry, None], c[retry], h[retry])
+            covered_row[retry] = bound.min(axis=1) <= threshold[retry]
+        open_row = ~covered_row & (status[row_cand] == UNDECIDED)
+        status[np.setdiff1d(np.flatnonzero(status == UNDECIDED), row_cand[open_row])] = COVERED
+        if not np.any(open_row):
+            return status
+        row_cand, face, cell = _split(row_cand[open_row], face[open_row], cell[open_row])
+        per_side *= 2
+        within = (np.bincount(row_cand, minlength=C) <= max_boxes)[row_cand]  # others stay UNDECIDED
+        row_cand, face, cell = row_cand[within], face[within], cell[within]
+        if len(row_cand) == 0:
+            return status
+    return status
+
+
+def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None) -> PruneStats:
+    """Certified pruning for any ``n >= 2`` by :func:`sphere_cover` (module docstring).
+
+    1. Sampled directions: a matrix beating all others there by more than the
+       slack margin is necessary (kept, and a witness for the others).
+    2. All other matrices are tested at once against those witnesses; covered
+       ones are removed (covered by a subset of the kept set).
+    3. The rest at once against every matrix still alive (each without itself).
+    4. Removals of step 3 are re-certified against the final kept set; any that
+       fails is restored, so every removed matrix is covered by the kept set.
+    """
+    n = P.shape[1]
+    lam = np.linalg.eigvalsh(P)[:, 0]
+    X = sphere_directions(n, samples or {2: 1024, 3: 8192}.get(n, 16384))
+    necessary = necessary_at_samples(P, X, 0.5 * slack * lam)
+    alive = np.ones(len(P), dtype=bool)
+    candidates = np.flatnonzero(~necessary)
+    if len(candidates) == 0:
+        return PruneStats(np.arange(len(P)))
+    status = sphere_cover(P[candidates], P[necessary], slack)
+    alive[candidates[status == COVERED]] = False
+    rest = candidates[status != COVERED]
+    undecided = 0
+    if len(rest):
+        pool = np.flatnonzero(alive)
+        status = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest))
+        undecided = int(np.sum(status == UNDECIDED))
+        removed = rest[status == COVERED]
+        alive[removed] = False
+        if len(removed):
+            recheck = sphere_cover(P[removed], P[alive], slack)
+            alive[removed[recheck != COVERED]] = True
+    return PruneStats(np.flatnonzero(alive), slack if not np.all(alive) else 0.0, undecided)
+
+
+# ----------------------------------------------------------------------------- LMI / pair certificate
+
+def _pair_ratios(A_w: np.ndarray, pairs: np.ndarray, grid: int = 41) -> float:
+    """``min`` over pairs and a grid of ``mu`` of ``lambda_max(mu A_i + (1 - mu) A_j)`` (certified)."""
+    mus = np.linspace(0.0, 1.0, grid)[None, :, None, None]
+    S = mus * A_w[pairs[:, 0]][:, None] + (1.0 - mus) * A_w[pairs[:, 1]][:, None]
+    return float(np.min(np.linalg.eigvalsh(S)[..., -1]))
+
+
+def _lmi_ratio(witnesses: np.ndarray, L_inv: np.ndarray) -> float:
+    """``min t`` s.t. ``sum_j mu_j P_j <= t P``, ``mu`` in the simplex (cvxpy), certified a posteriori."""
+    import cvxpy as cp
+
+    A = [L_inv @ W @ L_inv.T for W in witnesses]
+    A = [0.5 * (a + a.T) for a in A]
+    n = A[0].shape[0]
+    mu = cp.Variable(len(A), nonneg=True)
+    t = cp.Variable()
+    lhs = sum(mu[j] * A[j] for j in range(len(A)))
+    problem = cp.Problem(cp.Minimize(t), [cp.sum(mu) == 1, t * np.eye(n) - lhs >> 0])
+    try:
+        problem.solve(solver=cp.CLARABEL)
+    except cp.SolverError:
+        return np.inf
+    if mu.value is None:
+        return np.inf
+    weights = np.clip(mu.value, 0.0, None)
+    weights /= weights.sum()
+    return float(np.linalg.eigvalsh(sum(w * a for w, a in zip(weights, A)))[-1])
+
+
+def _certified_ratio(P: np.ndarray, others: np.ndarray, ratio: np.ndarray, max_witnesses: int = 6) -> float:
+    """A certified upper bound on ``max_{|x|=1} min_j x'P_j x / x'Px`` (inf when none is found)."""
+    eig = np.linalg.eigvalsh(P)
+    if eig[0] <= 1e-12 * max(eig[-1], 1e-300):
+        return np.inf
+    L_inv = np.linalg.inv(np.linalg.cholesky(P))
+    counts = np.bincount(np.argmin(ratio, axis=0), minlength=len(others))
+    witnesses = np.argsort(-counts)[:max_witnesses]
+    witnesses = witnesses[counts[witnesses] > 0]
+    A_w = L_inv @ others[witnesses] @ L_inv.T
+    best = float(np.min(np.linalg.eigvalsh(A_w)[:, -1]))
+    if len(witnesses) >= 2 and best > 1.0:
+        pairs = np.array(list(itertools.combinations(range(len(witnesses)), 2)))
+        best = min(best, _pair_ratios(A_w, pairs))
+    if len(witnesses) > 2 and best > 1.0:
+        best = min(best, _lmi_ratio(others[witnesses], L_inv))
+    return best
+
+
+def prune_lmi(P: np.ndarray, eps: float) -> PruneStats:
+    """Sufficient convex-combination certificate with total step slack ``<= eps`` (module docstring).
+
+    Drops with a certified ratio <= 1 are exact; the others compound, so their
+    ratios multiply into the step's slack.
+    """
+    n = P.shape[1]
+    X = sphere_directions(n, 64 * n * n)
+    F = forms(P, X)
+    necessary = sampled_necessary(F.T.copy(), relative=eps)
+    alive = np.ones(len(P), dtype=bool)
+    factor = 1.0
+    for a in np.argsort(-np.trace(P, axis1=1, axis2=2)):
+        if necessary[a]:
+            continue
+        others = np.flatnonzero(alive)
+        others = others[others != a]
+        if len(others) == 0:
+            continue
+        ratio = _certified_ratio(P[a], P[others], F[others] / F[a])
+        if ratio <= 1.0:
+            alive[a] = False
+        elif factor * ratio <= 1.0 + eps:
+            alive[a] = False
+            factor *= ratio
+    return PruneStats(np.flatnonzero(alive), factor - 1.0)
+
+
+# ----------------------------------------------------------------------------- entry point
+
+PRUNING = ("exact", "sphere", "dominance", "lmi")
+
+
+def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneStats:
+    """Remove matrices that do not lower ``min_a x' P[a] x`` by more than ``slack``.
+
+    Parameters
+    ----------
+    P : ndarray, shape (K, n, n)
+        Symmetric positive definite matrices.
+    slack : float
+        Relative slack ``s`` of one call (``"sphere"``, and ``"exact"`` for n >= 3;
+        ``"lmi"``: the step's budget). The returned ``slack`` is what was used.
+    method : {"exact", "sphere", "dominance", "lmi"}
+        ``"exact"``: argmin in 1-D, arc cover in 2-D (slack 0), ``"sphere"`` for n >= 3.
+    """
+    n = P.shape[1]
+    if len(P) <= 1:
+        return PruneStats(np.arange(len(P)))
+    if method == "dominance":
+        return PruneStats(dominance(P))
+    if method == "lmi":
+        return prune_lmi(P, slack)
+    if n == 1:
+        return PruneStats(np.array([int(np.argmin(P[:, 0, 0]))]))
+    if n == 2 and method == "exact":
+        return prune_2d(P)
+    return prune_sphere(P, slack)
