@@ -269,26 +269,18 @@ def _geometry(face: np.ndarray, cell: np.ndarray, per_side: int, n: int):
     return c, h
 
 
-def _box_points(c: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """Centre and corners of each box, shape (B, 1 + 2^(n-1), n)."""
-    n = c.shape[1]
-    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=n)))
-    corners = c[:, None, :] + signs[None] * h[:, None, :]
-    return np.concatenate([c[:, None, :], corners], axis=1)
-
-
 def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, budget: int = 2_000_000):
-    """Per box and point the lowest witness and its value, and (``second``) the next lowest.
+    """Per point the lowest witness and its value, and (``second``) the next lowest.
 
-    ``points`` (B, p, n) -> ``index``, ``value`` of shape (B, p, 2) (a chunked matrix product).
+    ``points`` (B, n) -> ``index``, ``value`` of shape (B, 2) (a chunked matrix product).
     """
-    B, p, n = points.shape
+    B, n = points.shape
     flat_w = witnesses.reshape(len(witnesses), n * n).T
-    outer = (points[..., :, None] * points[..., None, :]).reshape(B * p, n * n)
-    index = np.zeros((B * p, 2), dtype=int)
-    value = np.full((B * p, 2), np.inf)
+    outer = (points[:, :, None] * points[:, None, :]).reshape(B, n * n)
+    index = np.zeros((B, 2), dtype=int)
+    value = np.full((B, 2), np.inf)
     step = max(1, budget // len(witnesses))
-    for lo in range(0, B * p, step):
+    for lo in range(0, B, step):
         values = outer[lo:lo + step] @ flat_w
         rows = np.arange(len(values))
         best = np.argmin(values, axis=1)
@@ -297,14 +289,14 @@ def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, budget:
             values[rows, best] = np.inf
             runner = np.argmin(values, axis=1)
             index[lo:lo + step, 1], value[lo:lo + step, 1] = runner, values[rows, runner]
-    return index.reshape(B, p, 2), value.reshape(B, p, 2)
+    return index, value
 
 
 def _upper_bound(E: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """``>= max_{|y - c| <= h} y'Ey`` (elementwise box), ``E`` (R, p, n, n), ``c``, ``h`` (R, n) -> (R, p)."""
-    Ec = np.einsum("rpkl,rl->rpk", E, c)
-    return (np.einsum("rpk,rk->rp", Ec, c) + 2.0 * np.einsum("rpk,rk->rp", np.abs(Ec), h)
-            + np.einsum("rk,rpkl,rl->rp", h, np.abs(E), h))
+    """``>= max_{|y - c| <= h} y'Ey`` (elementwise box), ``E`` (R, n, n), ``c``, ``h`` (R, n) -> (R,)."""
+    Ec = np.einsum("rkl,rl->rk", E, c)
+    return (np.einsum("rk,rk->r", Ec, c) + 2.0 * np.einsum("rk,rk->r", np.abs(Ec), h)
+            + np.einsum("rk,rkl,rl->r", h, np.abs(E), h))
 
 
 def _split(row_cand: np.ndarray, face: np.ndarray, cell: np.ndarray):
@@ -370,26 +362,17 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         box_face, box_cell, box = _unique_boxes(face, cell, per_side)
         c_box, h_box = _geometry(box_face, box_cell, per_side, n)
         second = bool(np.any(exclude >= 0))
-        index, value = _two_lowest(c_box[:, None], witnesses, second)
-        own = index[box, 0, 0] == exclude[row_cand]
-        local = np.where(own, index[box, 0, 1], index[box, 0, 0])
-        env_centre = np.where(own, value[box, 0, 1], value[box, 0, 0])
+        index, value = _two_lowest(c_box, witnesses, second)  # the lowest witness at each centre
+        own = index[box, 0] == exclude[row_cand]
+        local = np.where(own, index[box, 1], index[box, 0])
+        env_centre = np.where(own, value[box, 1], value[box, 0])
         c, h = c_box[box], h_box[box]
         P = candidates[row_cand]
         own_centre = np.einsum("ri,rij,rj->r", c, P, c)
         needed_row = env_centre - own_centre > 0.5 * slack * lam[row_cand] * np.sum(c * c, axis=1)
         status[np.unique(row_cand[needed_row])] = NEEDED
         threshold = slack * lam[row_cand] - guard[row_cand] * np.sum((np.abs(c) + h) ** 2, axis=1)
-        covered_row = _upper_bound(witnesses[local][:, None] - P[:, None], c, h)[:, 0] <= threshold
-        retry = np.flatnonzero(~covered_row & ~needed_row)  # try the lowest witnesses at the corners
-        if len(retry):
-            boxes, back = np.unique(box[retry], return_inverse=True)
-            corner_index, _ = _two_lowest(_box_points(c_box[boxes], h_box[boxes])[:, 1:], witnesses, second)
-            corner_index = corner_index[back.reshape(-1)]
-            own = corner_index[..., 0] == exclude[row_cand[retry], None]
-            corner = np.where(own, corner_index[..., 1], corner_index[..., 0])
-            bound = _upper_bound(witnesses[corner] - P[retry, None], c[retry], h[retry])
-            covered_row[retry] = bound.min(axis=1) <= threshold[retry]
+        covered_row = _upper_bound(witnesses[local] - P, c, h) <= threshold
         open_row = ~covered_row & (status[row_cand] == UNDECIDED)
         status[np.setdiff1d(np.flatnonzero(status == UNDECIDED), row_cand[open_row])] = COVERED
         if not np.any(open_row):

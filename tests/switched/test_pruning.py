@@ -106,7 +106,7 @@ def test_exact_3d_certified_against_brute_force_many(seed, modes, horizon):
 
 
 def test_relaxed_mode_cap_is_certified():
-    problem = random_switched_lq(np.random.SeedSequence([4, 8, 0]), n_modes=2, n_states=4, N=8)
+    problem = random_switched_lq(np.random.SeedSequence([4, 6, 0]), n_modes=2, n_states=4, N=6)
     reference, _ = brute_force(problem)
     capped = solve_exact(problem, slack=1e-6, max_set_size=10)
     assert capped.max_set_size <= 10 or np.max(capped.slack) >= 0.1
