@@ -1,17 +1,23 @@
-"""Benchmark: exact switched LQR (pruned switched-Riccati sets) against N.
+"""Benchmark: exact switched LQR (pruned switched-Riccati sets) against the state dimension n and N.
 
-For N = 25, 50, 100, 200 on the chapter-6 example (6.16)-(6.18) and on seeded
-random 2-D instances (:func:`sensorplan.models.switched.random_switched_lq`),
-prints the exact solver's wall time, the maximum and final set sizes
-``max_k |H_k|``, ``|H_0|``, whether the bounds are equal, and the time ratio
-against a baseline in the same process: the SDRE forward-backward sweeps
-(one Riccati matrix per step, :func:`sensorplan.solvers.switched.sdre.solve_sdre`).
-The growth exponents are least-squares slopes of log(time) and log(max set
-size) against log(N). A 3-D row (2 modes, N = 4..8) shows the near ``M^N``
-growth of the exact sets in higher dimension; the "hard" 2-D instance (seed 1,
-2 modes) grows fast (2226 matrices at N = 100, about 80 s) and is run to N = 50 only.
+Three tables:
 
-Run: ``python benchmarks/bench_switched_lqr.py [--quick] [--json]`` (< 60 s; --quick < 15 s).
+* ``growth`` -- the chapter-6 example (6.16)-(6.18) and seeded random 2-D
+  instances at N = 25..200: wall time, ``max_k |H_k|``, ``|H_0|``, and the time
+  ratio against a baseline in the same process, the SDRE forward-backward
+  sweeps (one Riccati matrix per step, :func:`sensorplan.solvers.switched.sdre.solve_sdre`).
+* ``dimension`` -- random instances (:func:`sensorplan.models.switched.random_switched_lq`
+  with ``SeedSequence([n, N, seed])``) for n = 2, 3, 4 and N = 10, 20, 30, 40:
+  wall time, max set size and the certificate ``(upper - lower) / upper``; at
+  ``M^N <= 4096`` the brute-force enumeration of all mode sequences
+  (:func:`sensorplan.solvers.switched.exact.brute_force`) is timed as the second
+  baseline and the costs compared. Per (n, seed) the horizons stop once one run
+  exceeds ``--budget`` seconds (reported as skipped). n = 4 uses the relaxed
+  slack ``--slack4`` (default 5e-8 per step).
+* ``worst-2d`` -- the fastest-growing 2-D instance found (seed 1, 2 modes) at a
+  horizon where its sets pass 3,000 matrices.
+
+Run: ``python benchmarks/bench_switched_lqr.py [--quick] [--json] [--budget S]``.
 """
 from __future__ import annotations
 
@@ -22,23 +28,34 @@ import time
 import numpy as np
 
 from sensorplan.models.switched import chapter6_example, random_switched_lq
+from sensorplan.solvers.switched.exact import brute_force, solve_exact
 from sensorplan.solvers.switched.sdre import solve_sdre
-from sensorplan.solvers.switched.exact import solve_exact
 
-RANDOM_SEEDS = (3, 8)  # seeded 2-D instances (3 modes each); seed 1 (hard, fast-growing sets) only to N = 50
+RANDOM_SEEDS = (3, 8)  # seeded 2-D instances (3 modes each) of the growth table
+DIMENSION_SEEDS = (0, 1, 2)
+HORIZONS = (10, 20, 30, 40)
 
 
-def measure(problem) -> dict:
+def _timed(function, *args, **kwargs):
     start = time.perf_counter()
-    exact = solve_exact(problem)
-    exact_s = time.perf_counter() - start
-    start = time.perf_counter()
-    sdre = solve_sdre(problem)
-    sdre_s = time.perf_counter() - start
-    return {"N": problem.N, "modes": problem.n_modes, "n": problem.n_states, "exact_s": exact_s,
-            "sdre_s": sdre_s, "ratio": exact_s / sdre_s, "max_set": int(exact.max_set_size),
-            "H0": int(exact.set_sizes[0]), "certified_equal": bool(exact.lower_bound == exact.upper_bound),
-            "cost": float(exact.cost), "sdre_gap": float((sdre.cost - exact.cost) / exact.cost)}
+    result = function(*args, **kwargs)
+    return result, time.perf_counter() - start
+
+
+def measure(problem, slack: float = 1e-10) -> dict:
+    """Exact solve against the SDRE baseline (and brute force when ``M^N <= 4096``)."""
+    exact, exact_s = _timed(solve_exact, problem, slack=slack)
+    sdre, sdre_s = _timed(solve_sdre, problem)
+    row = {"N": problem.N, "modes": problem.n_modes, "n": problem.n_states, "exact_s": exact_s,
+           "sdre_s": sdre_s, "ratio": exact_s / sdre_s, "max_set": int(exact.max_set_size),
+           "H0": int(exact.set_sizes[0]), "certificate": float(exact.certificate),
+           "cost": float(exact.cost), "sdre_gap": float((sdre.cost - exact.cost) / exact.cost),
+           "undecided": int(exact.undecided)}
+    if problem.n_modes ** problem.N <= 4096:
+        (reference, _), brute_s = _timed(brute_force, problem)
+        row.update(brute_s=brute_s, brute_ratio=exact_s / brute_s,
+                   brute_rel_diff=float(abs(exact.cost - reference) / reference))
+    return row
 
 
 def slope(rows, key) -> float:
@@ -47,35 +64,77 @@ def slope(rows, key) -> float:
     return float(np.polyfit(N, y, 1)[0]) if len(rows) > 1 else float("nan")
 
 
-def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="N = 25, 50 only")
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args(argv)
-    horizons = (25, 50) if args.quick else (25, 50, 100, 200)
+def growth_table(quick: bool) -> dict:
+    horizons = (25, 50) if quick else (25, 50, 100, 200)
     cases = {"chapter6": lambda N: chapter6_example(N=N)}
     for seed in RANDOM_SEEDS:
         cases[f"random-2d-seed{seed}"] = lambda N, s=seed: random_switched_lq(s, n_states=2, N=N)
     report = {}
-    cases["random-2d-seed1-hard"] = lambda N: random_switched_lq(1, n_states=2, N=N)
     for name, make in cases.items():
-        rows = [measure(make(N)) for N in (horizons[:2] if name.endswith("hard") else horizons)]
+        rows = [measure(make(N)) for N in horizons]
         report[name] = {"rows": rows, "time_exponent": slope(rows, "exact_s"),
                         "set_size_exponent": slope(rows, "max_set")}
-    rows = [measure(random_switched_lq(2, n_modes=2, n_states=3, N=N)) for N in ((4, 6) if args.quick else (4, 6, 8))]
-    report["random-3d-seed2"] = {"rows": rows, "time_exponent": slope(rows, "exact_s"),
-                                 "set_size_exponent": slope(rows, "max_set")}
+    return report
+
+
+def dimension_table(quick: bool, budget_s: float, slack4: float) -> dict:
+    report = {}
+    for n in (2, 3, 4):
+        for seed in DIMENSION_SEEDS[:1] if quick else DIMENSION_SEEDS:
+            rows, over = [], False
+            horizons = ((6, 10) if n == 4 else (10, 20)) if quick else ((6,) + HORIZONS if n == 4 else HORIZONS)
+            for N in horizons:
+                if over:
+                    rows.append({"N": N, "n": n, "skipped": f"previous horizon took > {budget_s:g} s"})
+                    continue
+                problem = random_switched_lq(np.random.SeedSequence([n, N, seed]), n_states=n, N=N)
+                rows.append(measure(problem, slack=slack4 if n == 4 else 1e-10))
+                over = rows[-1]["exact_s"] > budget_s
+            report[f"n{n}-seed{seed}"] = {"rows": rows}
+    return report
+
+
+def worst_2d(quick: bool) -> dict:
+    N = 60 if quick else 160
+    return {"seed1-2modes": {"rows": [measure(random_switched_lq(1, n_states=2, N=N))]}}
+
+
+def _print(report: dict) -> None:
+    print(f"{'case':22s} {'N':>4s} {'M':>2s} {'n':>2s} {'exact s':>9s} {'sdre s':>8s} {'ratio':>8s} "
+          f"{'max|H|':>7s} {'cert':>8s} {'brute s':>8s} {'|diff|':>8s} {'sdre gap':>9s}")
+    for table in report.values():
+        for name, entry in table.items():
+            for r in entry["rows"]:
+                if "skipped" in r:
+                    print(f"{name:22s} {r['N']:4d}    {r['n']:2d}  skipped: {r['skipped']}")
+                    continue
+                brute = (f"{r['brute_s']:8.3f} {r['brute_rel_diff']:8.1e}" if "brute_s" in r
+                         else f"{'-':>8s} {'-':>8s}")
+                print(f"{name:22s} {r['N']:4d} {r['modes']:2d} {r['n']:2d} {r['exact_s']:9.3f} "
+                      f"{r['sdre_s']:8.3f} {r['ratio']:8.1f} {r['max_set']:7d} {r['certificate']:8.1e} "
+                      f"{brute} {r['sdre_gap']:9.2e}")
+            if "time_exponent" in entry:
+                print(f"{name:22s} growth: time ~ N^{entry['time_exponent']:.2f}, "
+                      f"max set ~ N^{entry['set_size_exponent']:.2f}")
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small horizons and one seed per dimension")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--budget", type=float, default=120.0,
+                        help="seconds per exact solve before larger horizons of that instance are skipped")
+    parser.add_argument("--slack4", type=float, default=5e-8, help="per-step relative slack for n = 4")
+    parser.add_argument("--tables", default="growth,dimension,worst-2d", help="comma-separated subset")
+    args = parser.parse_args(argv)
+    tables = {"growth": lambda: growth_table(args.quick),
+              "dimension": lambda: dimension_table(args.quick, args.budget, args.slack4),
+              "worst-2d": lambda: worst_2d(args.quick)}
+    report = {name: tables[name]() for name in args.tables.split(",")}
     if args.json:
         print(json.dumps(report))
-        return report
-    print(f"{'case':22s} {'N':>4s} {'M':>2s} {'n':>2s} {'exact s':>9s} {'sdre s':>8s} {'ratio':>7s} "
-          f"{'max|H|':>7s} {'|H0|':>5s} {'LB==UB':>6s} {'cost':>12s} {'sdre gap':>9s}")
-    for name, entry in report.items():
-        for r in entry["rows"]:
-            print(f"{name:22s} {r['N']:4d} {r['modes']:2d} {r['n']:2d} {r['exact_s']:9.3f} {r['sdre_s']:8.3f} "
-                  f"{r['ratio']:7.1f} {r['max_set']:7d} {r['H0']:5d} {str(r['certified_equal']):>6s} "
-                  f"{r['cost']:12.6g} {r['sdre_gap']:9.2e}")
-        print(f"{name:22s} growth: time ~ N^{entry['time_exponent']:.2f}, max set ~ N^{entry['set_size_exponent']:.2f}")
+    else:
+        _print(report)
     return report
 
 
