@@ -5,7 +5,7 @@ Prediction (4.105)-(4.106) uses the odometry reading as the control input and
 ``B_r Q_r B_r^T`` as robot process noise (NOTES on (4.101)); the update
 (4.100)-(4.104) stacks whichever range-bearing measurements are available this
 step (target and/or landmarks: the set changes with visibility), wraps the
-bearing innovations to [-pi, pi) and updates the covariance in Joseph form,
+bearing innovations to (-pi, pi] (:func:`sensorplan.models.angles.wrap_angle`) and updates the covariance in Joseph form,
 ``P = (I - K H) P (I - K H)^T + K R K^T``, which stays symmetric positive
 definite where the print's (4.104) need not. Every Jacobian (``Phi`` (4.98),
 ``B_r``, ``H`` replacing the wrong (4.107)) is CasADi AD of the models.
@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
+from sensorplan.models.angles import wrap_angle
 from sensorplan.models.tracking import (
     NQ, TARGET, TrackingParameters, joint_motion, landmark_measurement, target_measurement,
-    target_noise, wrap_angle)
+    target_noise)
 
 
 @dataclass(frozen=True)

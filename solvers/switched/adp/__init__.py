@@ -1,5 +1,5 @@
 """Hybrid approximate dynamic programming (6.3)-(6.14), Appendix B: networks,
-the switched problem the learner sees, the DHP cycle and the descent cycle.
+the per-mode functions the learner evaluates, the DHP cycle and the descent cycle.
 """
 from .descent import (
     fit_jacobian_function, levenberg_marquardt, control_gradient_function,
@@ -12,9 +12,9 @@ from .functions import (
 from .hybrid import (
     ADPOptions, preset, Weights, Rollout, CycleRecord, ADPResult, HybridADP,
     GradientDescent, Adam, make_optimiser, initial_policy, initialise, hybrid_adp,
-    solve_switched_lq_adp, solve_for_cli)
+    solve_switched_lq_adp)
 from .networks import MLP
-from .problem import SwitchedProblem, from_switched_lq, from_model
+from .problem import ModeFunctions, mode_functions
 
 __all__ = [
     'fit_jacobian_function', 'levenberg_marquardt', 'control_gradient_function',
@@ -24,6 +24,6 @@ __all__ = [
     'hamiltonian_function', 'policy_step_function', 'regression_function',
     'classifier_function', 'ADPOptions', 'preset', 'Weights', 'Rollout', 'CycleRecord',
     'ADPResult', 'HybridADP', 'GradientDescent', 'Adam', 'make_optimiser', 'initial_policy',
-    'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'solve_for_cli', 'MLP',
-    'SwitchedProblem', 'from_switched_lq', 'from_model'
+    'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'MLP',
+    'ModeFunctions', 'mode_functions'
 ]
