@@ -3,7 +3,10 @@ convex relaxation are from the exact switched-LQR optimum.
 
 Over the horizon ``N`` and random 2-D switched LQ instances (2-3 modes,
 :func:`sensorplan.models.switched.random_switched_lq`, one instance per
-replicate seed; ``problem = "random"``) and the hybrid power system of Section 6.3
+replicate seed; ``problem = "random"``), random 3-D instances (``problem =
+"random-3d"``, same generator with ``n = 3``; the exact solver certifies them to
+``(upper - lower) / upper <= N * 1e-10`` by the sphere branch and bound of
+:mod:`sensorplan.solvers.switched.pruning`) and the hybrid power system of Section 6.3
 at the same horizons (``problem = "chapter6"``, deterministic: its replicates repeat
 the row, its states and modes are stored for the Fig. 6.2 panel, and it skips bonmin)
 each point solves the problem exactly
@@ -11,9 +14,8 @@ each point solves the problem exactly
 forward-backward sweeps, by the convex MIQP in bonmin (time limit
 ``minlp_time_limit_s``; only up to ``MINLP_MAX_N``) and by its convex
 relaxation, and records relative gaps ``(cost - exact) / exact`` and solve
-times. 3-D and larger instances are left out of the default grid: their exact
-sets grow nearly as ``M^N`` (581 matrices at N = 6 for a 3-mode 3-D instance),
-see benchmarks/bench_switched_lqr.py.
+times. 3-D sets reach thousands of matrices by N = 20 on some instances
+(minutes per row); 4-D is left to benchmarks/bench_switched_lqr.py.
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from sensorplan.models.switched import chapter6_example, random_switched_lq
-from sensorplan.studies.claims import wilson_interval
+from sensorplan.studies.claims import fraction, mean, wilson_interval
 from sensorplan.studies.store import load_arrays
 from sensorplan.studies.study import Claim, ClaimResult, Study
 
@@ -34,9 +36,11 @@ MINLP_MAX_N = 10
 def instance(point, seed):
     """The switched LQ problem of a row: a random instance of the seed, or the Section 6.3 example."""
     N = int(point["horizon"])
-    if point.get("problem", "random") == "chapter6":
+    kind = point.get("problem", "random")
+    if kind == "chapter6":
         return chapter6_example(N=N)
-    return random_switched_lq(np.random.SeedSequence(seed), n_states=int(point["n_states"]), N=N)
+    n_states = 3 if kind == "random-3d" else int(point["n_states"])
+    return random_switched_lq(np.random.SeedSequence(seed), n_states=n_states, N=N)
 
 
 def run(point, seed):
@@ -56,8 +60,9 @@ def run(point, seed):
         "n_modes": problem.n_modes,
         "exact_cost": exact.cost, "exact_lower_bound": exact.lower_bound,
         "exact_upper_bound": exact.upper_bound, "exact_time_s": exact.solve_time_s,
-        "max_set_size": exact.max_set_size,
+        "exact_certificate": exact.certificate, "max_set_size": exact.max_set_size,
         "sdre_cost": sdre.cost, "sdre_gap": (sdre.cost - exact.cost) / exact.cost,
+        "sdre_missed": bool((sdre.cost - exact.upper_bound) / exact.upper_bound > MISS_TOL),
         "sdre_status": sdre.status, "sdre_time_s": sdre.solve_time_s,
         "sdre_same_modes": bool(np.array_equal(sdre.modes, exact.modes)),
         "relaxed_lower_bound": relaxed.lower_bound,
@@ -65,7 +70,7 @@ def run(point, seed):
         "minlp_cost": float("nan"), "minlp_gap": float("nan"), "minlp_time_s": float("nan"),
         "minlp_status": "skipped",
     }
-    if N <= MINLP_MAX_N and not example:  # bonmin needs 30 s on the example at N = 10, once per replicate
+    if N <= MINLP_MAX_N and point.get("problem", "random") == "random":  # bonmin: 30 s on the example at N = 10
         try:
             minlp = solve_minlp(problem, time_limit_s=float(point.get("minlp_time_limit_s", 60.0)),
                                 upper_bound=sdre.cost)
@@ -152,7 +157,7 @@ STUDY = Study(
                  "relative cost gap of the "
                  "dissertation's SDRE (6.19)-(6.20), bonmin on the convex MIQP and its relaxation to the exact "
                  "switched-Riccati optimum, and the solve time of each."),
-    grid={"problem": ["random", "chapter6"], "horizon": [5, 10, 20, 30],  # N = 40: sets of thousands
+    grid={"problem": ["random", "random-3d", "chapter6"], "horizon": [5, 10, 20, 30],  # 2-D N = 40: sets of thousands
           "n_states": [2]},
     quick_grid={"problem": ["random", "chapter6"], "horizon": [5, 20], "n_states": [2]},
     run=run,
@@ -160,7 +165,14 @@ STUDY = Study(
     quick_replicates=3,
     claims=(Claim("SDRE (6.19)-(6.20) attains the switched LQ optimum", "Section 6.3, Fig. 6.2", _sdre_claim),
             Claim("bonmin on the convex MIQP attains the optimum", "ours", _minlp_claim),
-            Claim("the convex relaxation is a lower bound", "ours", _relaxation_claim)),
+            Claim("the convex relaxation is a lower bound", "ours", _relaxation_claim),
+            fraction(("sdre_missed", {"problem": "random-3d"}),
+                     "SDRE (6.19)-(6.20) attains the switched LQ optimum on random 3-D instances "
+                     f"(share of instances it misses by more than {MISS_TOL:g}; reproduced only at 0)",
+                     "Section 6.3", at_most=0.0, decide="value"),
+            mean(("sdre_gap", {"problem": "random-3d"}),
+                 f"SDRE's mean relative gap to the certified optimum on random 3-D instances is below {MISS_TOL:g}",
+                 "Section 6.3", below=MISS_TOL, method="bootstrap")),
     plots=(_plots,),
     seed_ignores=("problem",),  # a random instance depends on (horizon, n_states, replicate) only
 )

@@ -20,8 +20,18 @@ def test_run_is_deterministic_and_consistent():
     assert a["exact_lower_bound"] == a["exact_upper_bound"]
 
 
+def test_random_3d_rows_are_certified():
+    row = STUDY.run({"horizon": 6, "n_states": 2, "problem": "random-3d"}, 1)
+    assert row["exact_certificate"] <= 6e-10 and row["exact_lower_bound"] <= row["exact_upper_bound"]
+    assert row["sdre_gap"] >= -1e-9 and row["minlp_status"] == "skipped"
+    assert row["sdre_missed"] == (row["sdre_gap"] > 1e-6)
+
+
 def test_claims_and_plots(tmp_path):
-    rows = [dict(STUDY.run({"horizon": h, "n_states": 2}, s), horizon=h) for h in (5, 12) for s in range(2)]
+    rows = [dict(STUDY.run({"horizon": h, "n_states": 2}, s), horizon=h, problem="random")
+            for h in (5, 12) for s in range(2)]
+    rows += [dict(STUDY.run({"horizon": 5, "n_states": 2, "problem": "random-3d"}, s), horizon=5,
+                  problem="random-3d") for s in range(2)]
     results = pd.DataFrame(rows)
     for claim in STUDY.claims:
         result = claim.evaluate(results)
