@@ -71,6 +71,14 @@ def test_relaxed_le_exact_le_minlp_and_sdre(problem):
     assert abs(minlp.cost - exact.cost) <= 1e-6 * exact.cost  # convex MIQP: bonmin is global
 
 
+def test_minlp_warm_start_is_the_incumbent_floor():
+    problem = random_switched_lq(2, n_modes=3, n_states=2, N=6)
+    sdre, exact = solve_sdre(problem), solve_exact(problem)
+    minlp = solve_minlp(problem, time_limit_s=60.0, warm_start=sdre)
+    assert minlp.cost <= sdre.cost * (1 + 1e-12)
+    assert minlp.status.startswith("SUCCESS") and abs(minlp.cost - exact.cost) <= 1e-6 * exact.cost
+
+
 def test_single_mode_riccati_converges_to_dlqr():
     problem = chapter6_example(N=600)
     for mode, (K, S, _) in enumerate(infinite_horizon_gains(problem), start=1):
@@ -144,7 +152,8 @@ def test_cli_bad_input_exit_2(case, tmp_path):
     assert len(lines) == 1 and field in lines[0] and result.stdout == ""
 
 
-@pytest.mark.parametrize("args", [("--horizon", "0"), ("--x0", "1,2,3"), ("--horizon", "abc")])
+@pytest.mark.parametrize("args", [("--horizon", "0"), ("--x0", "1,2,3"), ("--horizon", "abc"), ("--slack", "-1"),
+                                  ("--max-set-size", "0"), ("--time-limit", "nan")])
 def test_cli_bad_options_exit_2(args, tmp_path):
     result = _cli(*args, tmp_path=tmp_path)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
