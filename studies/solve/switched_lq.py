@@ -144,13 +144,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--horizon", metavar="N", help="horizon N (default: the problem's, 100)")
     parser.add_argument("--x0", metavar="X1,X2,...", help="initial state (default [0.5596, -0.6387])")
     parser.add_argument("--seed", type=int, default=0, help="seed (stochastic methods: adp)")
-    parser.add_argument("--slack", type=_positive_float("--slack"), default=1e-10,
+    parser.add_argument("--slack", type=_positive(float), default=1e-10,
                         help="exact: relative pruning slack per step for n >= 3 (default 1e-10; "
                              "larger values = relaxed mode, see lower_bound)")
     parser.add_argument("--pruning", choices=PRUNING, default="exact", help="exact: pruning test")
-    parser.add_argument("--max-set-size", type=_positive_int("--max-set-size"), default=None,
+    parser.add_argument("--max-set-size", type=_positive(int), default=None,
                         help="exact: cap on |H_k| (the step's slack grows 10x until it fits, up to 0.1)")
-    parser.add_argument("--time-limit", type=_positive_float("--time-limit"), default=120.0,
+    parser.add_argument("--time-limit", type=_positive(float), default=120.0,
                         help="minlp: bonmin's time limit in seconds (default 120)")
     parser.add_argument("--warm-start", choices=("sdre", "exact", "none"), default="sdre",
                         help="minlp: bonmin's starting point and cutoff (default sdre)")
@@ -158,26 +158,15 @@ def add_arguments(parser) -> None:
                         help="no progress lines on stderr")
 
 
-def _positive_float(name):
+def _positive(cast):
+    """An argparse type: a finite number > 0 of type ``cast`` (int or float); argparse names the option."""
     def parse(text):
         try:
-            value = float(text)
+            value = cast(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected a {cast.__name__}, got {text!r}") from None
         if not (np.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name}: expected a positive number, got {text!r}")
-        return value
-    return parse
-
-
-def _positive_int(name):
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected an integer, got {text!r}") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name}: expected a positive integer, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected a positive {cast.__name__}, got {text!r}")
         return value
     return parse
 
