@@ -322,7 +322,8 @@ def _unique_boxes(face: np.ndarray, cell: np.ndarray, per_side: int):
 
 
 def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, exclude=None,
-                 grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000) -> np.ndarray:
+                 grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000,
+                 return_points: bool = False):
     """Branch and bound: is each candidate covered by the witnesses up to ``slack``?
 
     Parameters
@@ -337,6 +338,8 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         Level-0 boxes per side of each face.
     max_depth, max_boxes : int
         Split levels, and open boxes per candidate, before giving up (UNDECIDED).
+    return_points : bool
+        Also return, per NEEDED candidate, the direction (C, n) where it beats the witnesses.
 
     Returns
     -------
@@ -345,12 +348,19 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
         than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
     """
+    status, points = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes)
+    return (status, points) if return_points else status
+
+
+def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes):
+    """:func:`sphere_cover`: the status and the directions where candidates were found NEEDED."""
     C, n = len(candidates), candidates.shape[1]
+    points = np.full((C, n), np.nan)
     exclude = np.full(C, -1) if exclude is None else np.asarray(exclude)
     status = np.full(C, UNDECIDED)
     if len(witnesses) - (exclude >= 0).astype(int).min(initial=0) <= 0:
         status[:] = NEEDED
-        return status
+        return status, points
     grid = grid or {2: 16, 3: 8, 4: 4}.get(n, 2)
     lam = np.linalg.eigvalsh(candidates)[:, 0] * (1.0 - 1e-9)
     guard = ROUND_OFF * n * (np.max(np.abs(candidates), axis=(1, 2)) + np.max(np.abs(witnesses)))
@@ -370,20 +380,34 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         P = candidates[row_cand]
         own_centre = np.einsum("ri,rij,rj->r", c, P, c)
         needed_row = env_centre - own_centre > 0.5 * slack * lam[row_cand] * np.sum(c * c, axis=1)
-        status[np.unique(row_cand[needed_row])] = NEEDED
+        first_needed = (status[row_cand] == UNDECIDED) & needed_row
+        points[row_cand[first_needed]] = c[first_needed]
+        status[row_cand[needed_row]] = NEEDED
         threshold = slack * lam[row_cand] - guard[row_cand] * np.sum((np.abs(c) + h) ** 2, axis=1)
         covered_row = _upper_bound(witnesses[local] - P, c, h) <= threshold
         open_row = ~covered_row & (status[row_cand] == UNDECIDED)
         status[np.setdiff1d(np.flatnonzero(status == UNDECIDED), row_cand[open_row])] = COVERED
         if not np.any(open_row):
-            return status
+            return status, points
         row_cand, face, cell = _split(row_cand[open_row], face[open_row], cell[open_row])
         per_side *= 2
         within = (np.bincount(row_cand, minlength=C) <= max_boxes)[row_cand]  # others stay UNDECIDED
         row_cand, face, cell = row_cand[within], face[within], cell[within]
         if len(row_cand) == 0:
-            return status
-    return status
+            return status, points
+    return status, points
+
+
+def _strict_minimum(P: np.ndarray, which: np.ndarray, x: np.ndarray, margin: np.ndarray) -> np.ndarray:
+    """Whether ``P[which[r]]`` beats every other matrix at ``x[r]`` by more than ``margin[which[r]] |x|^2``."""
+    if len(which) == 0:
+        return np.zeros(0, dtype=bool)
+    n = P.shape[1]
+    values = (x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ P.reshape(len(P), n * n).T
+    rows = np.arange(len(x))
+    own = values[rows, which].copy()
+    values[rows, which] = np.inf
+    return values.min(axis=1) - own > margin[which] * np.sum(x * x, axis=1)
 
 
 def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None) -> PruneStats:
@@ -392,7 +416,8 @@ def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None) -> Pru
     1. Sampled directions: a matrix beating all others there by more than the
        slack margin is necessary (kept, and a witness for the others).
     2. All other matrices are tested at once against those witnesses; covered
-       ones are removed (covered by a subset of the kept set).
+       ones are removed (covered by a subset of the kept set); one that beats
+       them at a found direction and beats every matrix there is necessary too.
     3. The rest at once against every matrix still alive (each without itself).
     4. Removals of step 3 are re-certified against the final kept set; any that
        fails is restored, so every removed matrix is covered by the kept set.
@@ -405,9 +430,11 @@ def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None) -> Pru
     candidates = np.flatnonzero(~necessary)
     if len(candidates) == 0:
         return PruneStats(np.arange(len(P)))
-    status = sphere_cover(P[candidates], P[necessary], slack)
+    status, points = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
     alive[candidates[status == COVERED]] = False
-    rest = candidates[status != COVERED]
+    beats = status == NEEDED  # it beats the witnesses at points[...]: does it beat every matrix there?
+    necessary[candidates[beats][_strict_minimum(P, candidates[beats], points[beats], 0.5 * slack * lam)]] = True
+    rest = candidates[(status != COVERED) & ~necessary[candidates]]
     undecided = 0
     if len(rest):
         pool = np.flatnonzero(alive)
