@@ -164,8 +164,12 @@ def arcs_cover(D: np.ndarray) -> np.ndarray:
     return np.any(full, axis=1) | (gap_free & (reach[:, -1] >= two_pi))
 
 
-def _cover_chunks(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarray, budget: int = 2_000_000):
-    """``arcs_cover`` of every candidate against the same witness set, in memory-bounded chunks."""
+def _cover_chunks(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarray, exclude_self: bool = False,
+                  budget: int = 2_000_000):
+    """``arcs_cover`` of every candidate against the same witness set, in memory-bounded chunks.
+
+    With ``exclude_self`` a candidate's own entry among the witnesses gets an empty arc.
+    """
     covered = np.zeros(len(candidates), dtype=bool)
     if len(witnesses) == 0 or len(candidates) == 0:
         return covered
@@ -173,7 +177,11 @@ def _cover_chunks(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarray, 
     W = P[witnesses]
     for lo in range(0, len(candidates), step):
         block = candidates[lo:lo + step]
-        covered[lo:lo + step] = arcs_cover(W[None] - P[block][:, None])
+        D = W[None] - P[block][:, None]
+        if exclude_self:
+            rows, cols = np.nonzero(block[:, None] == witnesses[None, :])
+            D[rows, cols] = np.eye(P.shape[1])
+        covered[lo:lo + step] = arcs_cover(D)
     return covered
 
 
@@ -189,7 +197,7 @@ def _local_witnesses(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarra
     flat_c = P[candidates].reshape(len(candidates), n * n).T
     spread = np.zeros(len(X), dtype=bool)
     spread[np.linspace(0, len(X) - 1, far).astype(int)] = True
-    keys = []
+    mark = np.zeros((len(candidates), len(witnesses)), dtype=bool)
     for lo in range(0, len(X), block):
         x = X[lo:lo + block]
         outer = (x[:, :, None] * x[:, None, :]).reshape(len(x), n * n)
@@ -199,14 +207,12 @@ def _local_witnesses(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarra
         near = (outer @ flat_c) <= (1.0 + window) * envelope[:, None]
         near |= spread[lo:lo + block, None]
         sample, cand = np.nonzero(near)
-        keys.append(np.unique(cand.astype(np.int64) * len(witnesses) + lowest[sample]))
-    keys = np.unique(np.concatenate(keys))
-    cand, wit = keys // len(witnesses), keys % len(witnesses)
+        mark[cand, lowest[sample]] = True
+    cand, wit = np.nonzero(mark)  # sorted by candidate
     counts = np.bincount(cand, minlength=len(candidates))
-    width = int(counts.max())
-    table = np.repeat(wit[np.searchsorted(cand, np.arange(len(candidates)))][:, None], width, axis=1)
-    slot = np.arange(len(keys)) - np.searchsorted(cand, cand)
-    table[cand, slot] = wit
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    table = np.repeat(wit[start][:, None], int(counts.max()), axis=1)  # padded with a repeat
+    table[cand, np.arange(len(cand)) - start[cand]] = wit
     return witnesses[table]
 
 
@@ -216,9 +222,10 @@ def prune_2d(P: np.ndarray) -> PruneStats:
     Matrices that are the strict minimum at a sampled direction are necessary
     and kept; all others are first tested at once against the necessary ones
     lowest near them (:func:`_local_witnesses`), then against all necessary ones
-    (covering by a subset of the kept set proves redundancy), and the few left
-    one by one against every matrix still kept. Exact covering is transitive,
-    so the one-by-one removals need no re-certification.
+    (covering by a subset of the kept set proves redundancy), and the rest at
+    once against every matrix still alive (each without itself); those
+    removals are re-certified against the final kept set (two copies of one
+    matrix would cover each other) and restored if that fails.
     """
     t = np.linspace(0.0, np.pi, int(min(max(256, 2 * len(P)), 8192)), endpoint=False)
     X = np.stack([np.cos(t), np.sin(t)], axis=1)
@@ -237,11 +244,11 @@ def prune_2d(P: np.ndarray) -> PruneStats:
     covered = _cover_chunks(P, candidates, witnesses)
     alive[candidates[covered]] = False
     rest = candidates[~covered]
-    for a in rest[np.argsort(-np.trace(P[rest], axis1=1, axis2=2))]:
-        others = np.flatnonzero(alive)
-        others = others[others != a]
-        if len(others) and arcs_cover((P[others] - P[a])[None])[0]:
-            alive[a] = False
+    if len(rest):  # at once against everything alive, each without itself; then re-certified
+        removed = rest[_cover_chunks(P, rest, np.flatnonzero(alive), exclude_self=True)]
+        alive[removed] = False
+        if len(removed):
+            alive[removed[~_cover_chunks(P, removed, np.flatnonzero(alive))]] = True
     return PruneStats(np.flatnonzero(alive), 0.0)
 
 
