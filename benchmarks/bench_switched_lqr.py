@@ -14,8 +14,8 @@ Three tables:
   baseline and the costs compared. Per (n, seed) the horizons stop once one run
   exceeds ``--budget`` seconds (reported as skipped). n = 4 uses the relaxed
   slack ``--slack4`` (default 5e-8 per step).
-* ``worst-2d`` -- the fastest-growing 2-D instance found (seed 1, 2 modes) at a
-  horizon where its sets pass 3,000 matrices.
+* ``worst-2d`` -- the largest sets among 40 seeded 2-D instances at N = 30
+  (``SeedSequence([2, 30, 7])``, 3 modes: 2,354 matrices at N = 30, 2,769 at N = 34).
 
 Run: ``python benchmarks/bench_switched_lqr.py [--quick] [--json] [--budget S]``.
 """
@@ -95,8 +95,8 @@ def dimension_table(quick: bool, budget_s: float, slack4: float) -> dict:
 
 
 def worst_2d(quick: bool) -> dict:
-    N = 60 if quick else 160
-    return {"seed1-2modes": {"rows": [measure(random_switched_lq(1, n_states=2, N=N))]}}
+    problem = random_switched_lq(np.random.SeedSequence([2, 30, 7]), n_states=2, N=30 if quick else 34)
+    return {"2d-seed7-3modes": {"rows": [measure(problem)]}}
 
 
 def _print(report: dict) -> None:
