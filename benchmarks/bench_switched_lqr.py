@@ -12,7 +12,8 @@ Three tables:
   ``M^N <= 4096`` the brute-force enumeration of all mode sequences
   (:func:`sensorplan.solvers.switched.exact.brute_force`) is timed as the second
   baseline and the costs compared. Per (n, seed) the horizons stop once one run
-  exceeds ``--budget`` seconds (reported as skipped). n = 4 uses the relaxed
+  exceeds ``--budget`` seconds (reported as skipped). Wall and process CPU
+  seconds are both printed (the machine may be shared). n = 4 uses the relaxed
   slack ``--slack4`` (default 5e-8 per step).
 * ``worst-2d`` -- the largest sets among 40 seeded 2-D instances at N = 30
   (``SeedSequence([2, 30, 7])``, 3 modes: 2,354 matrices at N = 30, 2,769 at N = 34).
@@ -44,9 +45,11 @@ def _timed(function, *args, **kwargs):
 
 def measure(problem, slack: float = 1e-10) -> dict:
     """Exact solve against the SDRE baseline (and brute force when ``M^N <= 4096``)."""
+    cpu = time.process_time()
     exact, exact_s = _timed(solve_exact, problem, slack=slack)
+    cpu = time.process_time() - cpu
     sdre, sdre_s = _timed(solve_sdre, problem)
-    row = {"N": problem.N, "modes": problem.n_modes, "n": problem.n_states, "exact_s": exact_s,
+    row = {"N": problem.N, "modes": problem.n_modes, "n": problem.n_states, "exact_s": exact_s, "exact_cpu_s": cpu,
            "sdre_s": sdre_s, "ratio": exact_s / sdre_s, "max_set": int(exact.max_set_size),
            "H0": int(exact.set_sizes[0]), "certificate": float(exact.certificate),
            "cost": float(exact.cost), "sdre_gap": float((sdre.cost - exact.cost) / exact.cost),
@@ -100,7 +103,7 @@ def worst_2d(quick: bool) -> dict:
 
 
 def _print(report: dict) -> None:
-    print(f"{'case':22s} {'N':>4s} {'M':>2s} {'n':>2s} {'exact s':>9s} {'sdre s':>8s} {'ratio':>8s} "
+    print(f"{'case':22s} {'N':>4s} {'M':>2s} {'n':>2s} {'exact s':>9s} {'cpu s':>8s} {'sdre s':>8s} {'ratio':>8s} "
           f"{'max|H|':>7s} {'cert':>8s} {'brute s':>8s} {'|diff|':>8s} {'sdre gap':>9s}")
     for table in report.values():
         for name, entry in table.items():
@@ -110,7 +113,7 @@ def _print(report: dict) -> None:
                     continue
                 brute = (f"{r['brute_s']:8.3f} {r['brute_rel_diff']:8.1e}" if "brute_s" in r
                          else f"{'-':>8s} {'-':>8s}")
-                print(f"{name:22s} {r['N']:4d} {r['modes']:2d} {r['n']:2d} {r['exact_s']:9.3f} "
+                print(f"{name:22s} {r['N']:4d} {r['modes']:2d} {r['n']:2d} {r['exact_s']:9.3f} {r['exact_cpu_s']:8.3f} "
                       f"{r['sdre_s']:8.3f} {r['ratio']:8.1f} {r['max_set']:7d} {r['certificate']:8.1e} "
                       f"{brute} {r['sdre_gap']:9.2e}")
             if "time_exponent" in entry:
