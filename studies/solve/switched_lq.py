@@ -2,16 +2,20 @@
 
 Methods (the table :data:`METHODS`; adding one is one entry):
 
-* ``exact``    -- switched-Riccati sets with pruning (certified ``lower_bound``/``upper_bound``);
+* ``exact``    -- switched-Riccati sets with pruning (certified ``lower_bound``/``upper_bound``,
+  ``relative_certificate``; ``--slack``, ``--pruning``, ``--max-set-size``; docs/switched.md);
 * ``sdre``     -- the dissertation's (6.19)-(6.20) by forward-backward sweeps (a heuristic);
 * ``shooting`` -- multiple-shooting QP with the mode sequence fixed to the exact one;
-* ``minlp``    -- free modes by bonmin on the convex disaggregated MIQP;
+* ``minlp``    -- free modes by bonmin on the convex disaggregated MIQP (``--warm-start``,
+  ``--time-limit``; ``lower_bound`` from the convex relaxation);
 * ``relaxed``  -- its convex relaxation (``lower_bound``);
 * ``adp``      -- hybrid ADP (:mod:`sensorplan.solvers.switched.adp.hybrid`, default options).
 
 ``cost`` is always (6.17) re-evaluated by simulating the returned controls;
 methods other than ``exact`` also report ``exact_cost`` and ``relative_gap``
 ``(cost - exact_cost) / exact_cost`` (and ``lower_bound_gap`` for ``relaxed``).
+Solves that can take more than a few seconds report progress on stderr
+(``--quiet`` silences it); stdout carries only the result.
 """
 from __future__ import annotations
 
