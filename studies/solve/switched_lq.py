@@ -40,8 +40,8 @@ HELP = "switched LQ problem of Section 6.3 (6.15)-(6.18): exact, SDRE, multiple 
 class _Heartbeat:
     """A line ``label: running, t s`` on stderr every ``every_s`` seconds while a blocking solve runs."""
 
-    def __init__(self, label: str, every_s: float = 5.0):
-        self.label, self.every_s = label, every_s
+    def __init__(self, label: str, enabled: bool = True, every_s: float = 5.0):
+        self.label, self.enabled, self.every_s = label, enabled, every_s
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -51,12 +51,14 @@ class _Heartbeat:
             print(f"{self.label}: running, {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
 
     def __enter__(self):
-        self._thread.start()
+        if self.enabled:
+            self._thread.start()
         return self
 
     def __exit__(self, *exc):
         self._stop.set()
-        self._thread.join()
+        if self.enabled:
+            self._thread.join()
 
 
 def _solve_exact(problem, args):
@@ -98,7 +100,7 @@ def _minlp(problem, args):
 
     warm = {"sdre": lambda: solve_sdre(problem), "exact": lambda: _solve_exact(problem, args),
             "none": lambda: None}[args.warm_start]()
-    with _Heartbeat("minlp (bonmin)"):
+    with _Heartbeat(f"minlp (bonmin, time limit {args.time_limit:g} CPU s)", enabled=not args.json_quiet):
         result = solve_minlp(problem, time_limit_s=args.time_limit, warm_start=warm).to_dict()
     # the convex relaxation's optimum: a proven lower bound whatever bonmin's status
     result["lower_bound"] = solve_relaxed(problem, upper_bound=result["cost"]).lower_bound
@@ -118,7 +120,7 @@ def _adp(problem, args):
     from sensorplan.solvers.switched.adp.hybrid import solve_switched_lq_adp
 
     start = time.perf_counter()
-    with _Heartbeat("adp"):
+    with _Heartbeat("adp", enabled=not args.json_quiet):
         result = solve_switched_lq_adp(problem, seed=args.seed)
     elapsed = time.perf_counter() - start
     if result.status == "diverged":
