@@ -112,3 +112,13 @@ def test_relaxed_mode_cap_is_certified():
     assert capped.max_set_size <= 10 or np.max(capped.slack) >= 0.1
     assert capped.lower_bound <= reference * (1 + 1e-12) <= capped.upper_bound * (1 + 1e-12)
     assert capped.certificate > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(10))
+def test_exact_3d_n20_certified(seed):
+    """The benchmark's 3-D instances (2-3 modes, N = 20): certified to 1e-8 relative (minutes each)."""
+    problem = random_switched_lq(np.random.SeedSequence([3, 20, seed]), n_states=3, N=20)
+    exact = solve_exact(problem)
+    assert exact.certificate <= 1e-8 and exact.undecided == 0
+    assert abs(exact.cost - exact.upper_bound) <= 1e-12 * exact.cost
