@@ -76,6 +76,7 @@ from sensorplan.models.errors import InputError, SolverError
 from sensorplan.models.integrators import rk4
 from sensorplan.models.stdio import native_stdout_silenced
 from sensorplan.models.validation import positive_int
+from sensorplan.ocp.interrupts import native_solve, raise_if_interrupted
 from sensorplan.ocp.solution import Solution
 
 INTEGRATORS = ("rk4", "cvodes")
@@ -635,7 +636,7 @@ class OCP:
         w0 = self._initial_guess(guess, nlp)
         silence = native_stdout_silenced() if solver == "bonmin" and not verbose else contextlib.nullcontext()
         start = time.perf_counter()
-        with silence:
+        with silence, native_solve(solver):
             result = function(x0=w0, p=p, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg,
                               **_multipliers(guess, nlp))
         solve_s = time.perf_counter() - start
@@ -643,6 +644,7 @@ class OCP:
         status = stats.get("return_status")
         if not isinstance(status, str):  # fatrop, bonmin report numbers: use CasADi's unified status
             status = str(stats.get("unified_return_status", status))
+        raise_if_interrupted(solver, status)
         success = bool(stats.get("success", False))
         sol = Solution.from_nlp(self, np.asarray(result["x"]).ravel(), p, float(result["f"]),
                                 status=status, success=success, solver=solver,

@@ -14,11 +14,13 @@ serial run: every row's seed is a function of (study, point, replicate) only.
 """
 from __future__ import annotations
 
+import asyncio
 import importlib
 import hashlib
 import importlib.util
 import os
 import pkgutil
+import sqlite3
 import sys
 import time
 import traceback
@@ -28,7 +30,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from sensorplan.models.errors import InputError
+from sensorplan.models import validation
+from sensorplan.models.errors import INTERRUPT_STATUSES, InputError, Interrupted, SolverInterrupted
 from sensorplan.studies import grid as grids
 from sensorplan.studies import store as stores
 from sensorplan.studies.progress import Progress
@@ -81,9 +84,9 @@ def load_study_file(path) -> Study:
     sys.modules[name] = module
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - a broken user file is bad input
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a broken user file is bad input
         del sys.modules[name]
-        raise InputError("study", f"{path} fails to import: {type(exc).__name__}: {exc}") from None
+        raise InputError("study", f"{path} fails to import: {import_failure(exc)}") from None
     study = getattr(module, "STUDY", None)
     if not isinstance(study, Study):
         raise InputError("study", f"{path} defines no STUDY = Study(...)")
@@ -91,6 +94,13 @@ def load_study_file(path) -> Study:
 
     cloudpickle.register_pickle_by_value(module)
     return study
+
+
+def import_failure(exc: BaseException) -> str:
+    """One line for a user's file that raised, or called ``sys.exit()``, at import."""
+    if isinstance(exc, SystemExit):
+        return f"it calls sys.exit({exc.code!r}) at import"
+    return describe_error(exc)
 
 
 def load_study(name_or_path: str) -> Study:
@@ -172,13 +182,12 @@ def make_plan(study: Study, quick: bool = False, set_items: Sequence[str] = (), 
     if replicates is not None:
         overrides["replicates"] = grids.check_replicates(replicates, "--replicates")
     if seed is not None:
-        if seed < 0:
-            raise InputError("--seed", f"must be a non-negative integer, got {seed}")
-        overrides["seed"] = seed
+        overrides["seed"] = grids.check_seed(seed, "--seed")
     count = overrides.pop("replicates", study.quick_replicates if quick else study.replicates)
     count = grids.check_replicates(count, f"study {study.name}: replicates")
     offset = overrides.pop("seed", 0)
     chosen = {**base, **overrides}
+    grids.check_size(chosen, count, "--set" if set_items else f"--config {config}" if config else "replicates")
     base_seed = int(getattr(study, "seed", 0)) + offset
     return Plan(study, chosen, count, base_seed, quick, grids.tasks(study, chosen, count, base_seed))
 
@@ -232,27 +241,54 @@ def _unpickle_run(payload: bytes):
 
 
 def execute_remote(study_name: str, payload: bytes, point: Mapping, seed: int) -> dict:
-    """:func:`execute` on a Dask worker: ``run`` arrives cloudpickled (by value for user files)."""
+    """:func:`execute` on a Dask worker: ``run`` arrives cloudpickled (by value for user files).
+
+    An interrupt on the worker comes back as status ``interrupted``: the parent stops, stores nothing.
+    """
     try:
         run = _unpickle_run(payload)
     except Exception as exc:  # noqa: BLE001 - e.g. a module the worker cannot import
         return {"study": study_name, "status": "failed", "metrics": {}, "arrays": None,
                 "error": f"cannot load the study on the worker: {describe_error(exc)}", "elapsed_s": None}
-    return execute(study_name, run, point, seed)
+    try:
+        return execute(study_name, run, point, seed)
+    except KeyboardInterrupt as exc:
+        return {"study": study_name, "status": "interrupted", "error": describe_error(exc)}
+
+
+def execute_chunk_remote(study_name: str, payload: bytes, items: Sequence[tuple]) -> list[dict]:
+    """:func:`execute_remote` of several ``(point, seed)`` rows in one Dask task (tiny rows, chunked)."""
+    return [execute_remote(study_name, payload, point, seed) for point, seed in items]
 
 
 def execute(study_name: str, run, point: Mapping, seed: int) -> dict:
-    """Run one (point, seed), on whichever process; never raises for the study's own errors."""
+    """Run one (point, seed), on whichever process; never raises for the study's own errors.
+
+    Ctrl-C is not the study's error: a ``KeyboardInterrupt``, or a metric
+    ``*status`` holding a solver's interrupt status (a native solver that caught
+    Ctrl-C itself), raises :class:`~sensorplan.models.errors.Interrupted`, so
+    an interrupted solve is never stored as a result.
+    """
     start = time.perf_counter()
     try:
         metrics, arrays = _flatten(point, run(dict(point), seed))
+        _raise_if_interrupted(metrics)
         record = {"status": "ok", "metrics": metrics, "arrays": stores.encode_arrays(arrays), "error": None}
+    except SystemExit as exc:  # a study calling sys.exit() must not end the sweep as a success
+        record = {"status": "failed", "metrics": {}, "arrays": None,
+                  "error": f"run() called sys.exit({exc.code!r})", "traceback": describe_traceback(exc)}
     except Exception as exc:  # noqa: BLE001 - a failing point is data, not a crash
         record = {"status": "failed", "metrics": {}, "arrays": None, "error": describe_error(exc),
                   "traceback": describe_traceback(exc)}
     record["study"] = study_name
     record["elapsed_s"] = time.perf_counter() - start
     return record
+
+
+def _raise_if_interrupted(metrics: Mapping) -> None:
+    for key, value in metrics.items():
+        if key.endswith("status") and isinstance(value, str) and value in INTERRUPT_STATUSES:
+            raise SolverInterrupted(key, value)
 
 
 # ------------------------------------------------------------ execution
@@ -266,18 +302,13 @@ def connect(workers: int | None = None, scheduler: str | None = None):
         raise InputError("--workers", "give either --workers or --scheduler, not both")
     from dask.distributed import Client, LocalCluster
 
+    from sensorplan.studies import cluster
+
     if scheduler is not None:
-        if "://" not in scheduler and ":" not in scheduler:
-            raise InputError("--scheduler", f"{scheduler!r} is not an address like tcp://host:8786")
-        try:
-            return Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError("--scheduler", f"cannot connect to {scheduler}: {exc}") from None
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError("--workers", f"must be a positive integer, got {workers!r}")
-    cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                           dashboard_address=None, silence_logs=40)
-    return Client(cluster)
+        return cluster.connect(scheduler)
+    local = LocalCluster(n_workers=cluster.check_workers(workers), processes=True, threads_per_worker=1,
+                         dashboard_address=None, silence_logs=40)
+    return Client(local)
 
 
 def close(client) -> None:
@@ -312,12 +343,11 @@ def pending_tasks(plan: Plan, statuses: Mapping[str, str], resume: bool, retry_f
 
 def check_out(out, study_name: str) -> Path:
     """Check the output folder without creating anything (InputError on a problem)."""
-    path = Path(out)
+    path = Path(validation.path_name("--out", out))
     if path.exists() and not path.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
-    if (path / stores.FILENAME).is_file():
-        with stores.Store(path) as existing:
-            others = [s for s in existing.studies() if s != study_name]
+    if path.is_dir():
+        others = [s for s in stores.inspect(path / stores.FILENAME) if s != study_name]
         if others:
             raise InputError("--out", f"{out} holds results of study {others[0]!r}; choose another folder")
     parent = next((p for p in [path, *path.parents] if p.exists()), Path("."))
@@ -337,7 +367,7 @@ def prepare_out(out, study_name: str) -> Path:
 
 
 def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bool = False,
-             quiet: bool = False) -> Outcome:
+             quiet: bool = False, overall=None) -> Outcome:
     """Run the plan's pending rows into ``out/results.sqlite`` and export the tables.
 
     Parameters
@@ -353,6 +383,8 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
         Recompute the rows stored as failed.
     quiet : bool
         No progress output.
+    overall : progress.Reproduction, optional
+        The reproduction this sweep is part of (its progress lines count all studies).
     """
     start = time.perf_counter()
     folder = prepare_out(out, plan.study.name)
@@ -361,16 +393,25 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
             store.clear(plan.study.name)
         run_id = store.start_run(plan.study.name, plan.describe())
         todo = pending_tasks(plan, store.statuses(plan.study.name), resume, retry_failed)
-        progress = Progress(plan.study.name, len(todo), skipped=len(plan.tasks) - len(todo), quiet=quiet)
+        progress = Progress(plan.study.name, len(todo), skipped=len(plan.tasks) - len(todo), quiet=quiet,
+                            overall=overall)
         try:
             for task, record in _results(plan.study, todo, client):
-                store.put(task, record)
+                _put(store, task, record)
                 progress.update(record["status"] == "ok")
+        except SchedulerLost as exc:
+            kept = len(store.statuses(plan.study.name))
+            raise InputError("--scheduler", f"lost the Dask scheduler ({exc}): {kept} rows stored in {folder}; "
+                                            "rerun to resume") from None
         finally:
             progress.close()
         wall = time.perf_counter() - start
         store.finish_run(run_id, wall)
-        frame = export_table(store, plan.study.name, plan.tasks, folder)
+        try:
+            frame = export_table(store, plan.study.name, plan.tasks, folder)
+        except OSError as exc:
+            raise InputError("--out", f"cannot write the tables in {folder}: {exc.strerror or exc}; the rows in "
+                                      "results.sqlite are intact: free space and rerun to export") from None
     failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
     return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
 
@@ -399,6 +440,40 @@ def reload_last_run(study: Study, out) -> tuple[dict, float | None, "pd.DataFram
         return plan, wall, export_table(store, study.name, tasks, folder)
 
 
+def _put(store, task, record) -> None:
+    """Commit one row; a full disk (or file-size limit) stops the sweep with the stored count."""
+    try:
+        store.put(task, record)
+    except (sqlite3.Error, OSError) as exc:
+        try:
+            kept = len(store.statuses(record["study"]))
+        except sqlite3.Error:
+            kept = "the committed"
+        raise InputError("--out", f"cannot write {store.path}: {exc}; {kept} rows stored are intact: "
+                                  "free space and rerun to resume") from None
+
+
+class SchedulerLost(Exception):
+    """The Dask scheduler went away (killed, network lost) during a sweep."""
+
+
+def _dask_records(study_name: str, future, count: int) -> list[dict]:
+    """The records of a finished future (a chunk of ``count`` rows); a stop (interrupt, lost scheduler) raises."""
+    if future.status == "cancelled":
+        raise SchedulerLost("the scheduler cancelled the work")
+    if future.status == "error":
+        exc = future.exception()
+        if isinstance(exc, KeyboardInterrupt):
+            raise Interrupted("interrupted on a worker")
+        return [{"study": study_name, "status": "failed", "metrics": {}, "arrays": None,
+                 "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None} for _ in range(count)]
+    records = future.result()
+    for record in records:
+        if record["status"] == "interrupted":
+            raise Interrupted(f"interrupted on a worker: {record['error']}")
+    return records
+
+
 def _results(study: Study, todo: list, client):
     """Yield ``(task, record)`` as rows finish: in order serially, as completed on Dask.
 
@@ -416,34 +491,101 @@ def _results(study: Study, todo: list, client):
     from dask.distributed import as_completed
 
     payload = cloudpickle.dumps(study.run)
-    # a bounded window of tasks in flight: the scheduler never holds a huge sweep at once,
-    # and an interrupted parent leaves little work behind
-    window = max(32, 4 * sum(client.nthreads().values()))
-    remaining = iter(todo)
+    workers = sorted(client.nthreads())
+    chunks = Chunker(todo, max(1, sum(client.nthreads().values())), groups_of(study, todo))
+    home = {}  # group -> the worker it is kept on (its per-process caches stay warm)
     futures: dict = {}
     completed = as_completed()
 
     def submit_next() -> None:
-        task = next(remaining, None)
-        if task is not None:
-            future = client.submit(execute_remote, study.name, payload, task.point, task.seed, pure=False)
-            futures[future] = task
-            completed.add(future)
+        chunk = chunks.next()
+        if chunk is None:
+            return
+        group, tasks = chunk
+        where = {}
+        if group is not None and workers:
+            home.setdefault(group, workers[len(home) % len(workers)])
+            where = {"workers": [home[group]], "allow_other_workers": True}
+        items = [(task.point, task.seed) for task in tasks]
+        future = client.submit(execute_chunk_remote, study.name, payload, items, pure=False, **where)
+        futures[future] = tasks
+        completed.add(future)
 
-    for _ in range(window):
+    # a bounded window of chunks in flight: the scheduler never holds a huge sweep at once,
+    # and an interrupted parent leaves little work behind
+    for _ in range(max(4, 2 * chunks.slots)):
         submit_next()
     try:
         for future in completed:
-            task = futures.pop(future)
-            if future.status == "error":
-                exc = future.exception()
-                record = {"study": study.name, "status": "failed", "metrics": {}, "arrays": None,
-                          "error": f"dask: {type(exc).__name__}: {exc}", "elapsed_s": None}
-            else:
-                record = future.result()
+            tasks = futures.pop(future)
+            records = _dask_records(study.name, future, len(tasks))
             future.release()
+            chunks.observe(records)
             submit_next()
-            yield task, record
+            yield from zip(tasks, records)
+    except (asyncio.CancelledError, OSError, TimeoutError) as exc:
+        raise SchedulerLost(describe_error(exc)) from None
     finally:
         for future in futures:
             future.cancel()
+
+
+def groups_of(study: Study, todo: list) -> list:
+    """Each task's group: the values of the study's ``shared_by`` axes (None: no grouping)."""
+    axes = tuple(getattr(study, "shared_by", ()) or ())
+    if not axes:
+        return [None] * len(todo)
+    return [tuple(task.point.get(axis) for axis in axes) for task in todo]
+
+
+class Chunker:
+    """Cuts the pending rows into Dask tasks of useful size.
+
+    The first ``slots`` chunks are single rows; then a chunk holds as many rows
+    as fit in :attr:`TARGET_S` seconds at the mean measured row time, at most
+    :attr:`MAX_ROWS`, and never so many that fewer than two chunks per worker
+    slot remain (a study with few, long rows still uses every worker). Rows of
+    one group (:func:`groups_of`) are chunked together and in plan order, so a
+    group's per-process cache (e.g. a precomputed Markov chain) is built once
+    per worker it lands on. Chunking changes where rows run, never their
+    seeds, so tables are identical for any chunk size.
+    """
+
+    TARGET_S = 2.0
+    MAX_ROWS = 64
+
+    def __init__(self, todo: list, slots: int, groups: list):
+        self.slots = slots
+        order: dict = {}
+        for task, group in zip(todo, groups):
+            order.setdefault(group, []).append(task)
+        self.queues = list(order.items())  # [(group, [tasks...])], groups in first-appearance order
+        self.left = len(todo)
+        self.rows_timed, self.seconds = 0, 0.0
+        self.turn = 0
+
+    def observe(self, records: list) -> None:
+        for record in records:
+            if record.get("elapsed_s") is not None:
+                self.rows_timed += 1
+                self.seconds += float(record["elapsed_s"])
+
+    def size(self) -> int:
+        if self.rows_timed == 0:
+            return 1
+        mean = self.seconds / self.rows_timed
+        wanted = int(self.TARGET_S / mean) if mean > 0 else self.MAX_ROWS
+        fair = max(1, self.left // (2 * self.slots))
+        return max(1, min(wanted, self.MAX_ROWS, fair))
+
+    def next(self):
+        """``(group, tasks)`` of the next chunk, or None when every row is out; groups take turns."""
+        self.queues = [(g, q) for g, q in self.queues if q]
+        if not self.queues:
+            return None
+        group, queue = self.queues[self.turn % len(self.queues)]
+        self.turn += 1
+        n = self.size()
+        tasks, queue[:] = queue[:n], queue[n:]
+        self.left -= len(tasks)
+        return group, tasks
