@@ -1,7 +1,7 @@
 """Write ``docs/cli.md``, the command-line reference, from ``sensorplan``'s own parser.
 
 Run ``python docs/make_cli_reference.py`` after changing any option;
-``tests/guide/test_docs.py`` fails while ``docs/cli.md`` is out of date.
+``tests/guide/test_guide.py`` fails while ``docs/cli.md`` is out of date.
 """
 from __future__ import annotations
 
@@ -31,9 +31,10 @@ def render() -> str:
              "Exit codes: 0 success; 1 a check failed (or a claim, with `--strict`); 2 bad input or usage",
              "(one line on stderr naming the field), or an output that cannot be written (read-only folder,",
              "full disk; the stored rows are kept); 3 a solver failed or returned a non-finite cost (its status",
-             "in the message or JSON); 130 interrupted (Ctrl-C: the rows stored are kept, rerun to resume).",
+             "in the message or JSON); 4 a sweep finished with failed rows (each named on stderr and in",
+             "`summary.json`); 130 interrupted (Ctrl-C: the rows stored are kept, rerun to resume).",
              "No traceback is printed unless `--debug` is given (anywhere on the line).", ""]
-    for parser in _subcommands(build_parser()):
+    for parser in _subcommands(build_parser(lazy=False)):
         parts += [f"## `{parser.prog}`", "", "```text", parser.format_help().rstrip(), "```", ""]
     return "\n".join(parts)
 

@@ -16,19 +16,35 @@ Without a C compiler, or with ``SENSORPLAN_COMPILE=0``, the function is
 returned unchanged; so is a function of more than ``max_instructions``
 instructions, whose compilation (~1 min for 50 000 instructions on a busy
 2-core machine) would cost more than a study spends evaluating it.
+
+Whole NLPs: :func:`compiled_nlpsol` generates the functions a solver plugin
+evaluates (objective, constraints, their gradient, Jacobian and Lagrangian
+Hessian), compiles them into one library in the same cache, keyed by a hash of
+the serialised NLP, the plugin, the options that shape the generated functions
+(not tolerances or warm-start settings), the CasADi version and the compiler
+command, and creates the ``nlpsol`` from it. :class:`~sensorplan.ocp.OCP`
+passes its mapped transcription (one stage function and its derivatives
+looped over the horizon, on a graph of a constant number of nodes), which keeps
+the C small (Van der Pol at N = 200: 0.5 MB, ~1.2 s of compiler CPU time).
+``OCP.solve`` compiles by default (:func:`compiled_by_default`: unless
+``SENSORPLAN_COMPILE=0``); without a working compiler it says so in one line
+on stderr (once per process) and uses the virtual machine.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["compiled", "cache_dir"]
+__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 
@@ -39,9 +55,8 @@ def cache_dir() -> Path:
 
 
 def _compiler() -> str | None:
-    if os.environ.get("SENSORPLAN_COMPILE", "1") == "0":
-        return None
-    return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    command = find_compiler() if compiled_by_default() else None
+    return shutil.which(command[0]) if command else None
 
 
 def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Function:
@@ -69,3 +84,98 @@ def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Functi
                 return function  # a broken toolchain costs speed, never results
             os.replace(partial, library)
     return ca.external(name, str(library))
+
+
+# ---------------------------------------------------------------------- whole NLPs
+_warned = set()
+
+
+def compiled_by_default() -> bool:
+    """Whether :meth:`~sensorplan.ocp.problem.OCP.solve` compiles when not told: yes, unless the
+    environment sets ``SENSORPLAN_COMPILE=0`` (the test suite does, to stay fast)."""
+    return os.environ.get("SENSORPLAN_COMPILE", "1").strip() != "0"
+
+
+def find_compiler() -> list[str] | None:
+    """The C compiler command (``$CC``, else ``cc``, ``gcc`` or ``clang`` on PATH), or None."""
+    requested = os.environ.get("CC")
+    candidates = [requested] if requested else ["cc", "gcc", "clang"]
+    for candidate in candidates:
+        command = shlex.split(candidate)
+        if command and shutil.which(command[0]):
+            return command
+    return None
+
+
+def compiled_nlpsol(name: str, plugin: str, problem: dict, options: dict):
+    """``(nlpsol, compile_s)`` evaluating the NLP from a compiled library, or None without a compiler.
+
+    ``compile_s`` is the time of code generation and compilation (0 when the
+    library came from the cache).
+    """
+    compiler = find_compiler()
+    if compiler is None:
+        _warn_once(f"sensorplan.ocp: no C compiler found (CC={os.environ.get('CC', 'unset')!r}); "
+                   "evaluating the NLP in CasADi's virtual machine")
+        return None
+    key = _hash(problem, plugin, options, compiler)
+    library = cache_dir() / f"nlp_{key}.so"
+    compile_s = 0.0
+    if not library.exists():
+        start = time.perf_counter()
+        generator = ca.nlpsol(name, plugin, problem, options)
+        if not _build_library(generator, library, compiler):
+            return None
+        compile_s = time.perf_counter() - start
+    return ca.nlpsol(name, plugin, str(library), options), compile_s
+
+
+def _hash(problem: dict, plugin: str, options: dict, compiler: list[str]) -> str:
+    functions = ca.Function("nlp", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
+    digest = hashlib.sha256(functions.serialize().encode())
+    generating = {key: value for key, value in options.items() if _shapes_the_code(plugin, key)}
+    for part in (plugin, repr(sorted(generating.items(), key=str)), ca.__version__,
+                 " ".join(compiler + list(FLAGS))):
+        digest.update(b"\0" + part.encode())
+    return digest.hexdigest()[:32]
+
+
+#: nlpsol options that only steer the run (printing, timing, fatrop's stage sizes), not the generated functions.
+RUN_OPTIONS = {"print_time", "record_time", "print_header", "print_iteration", "print_status", "qpsol",
+               "qpsol_options", "structure_detection", "N", "nx", "nu", "ng", "equality", "discrete"}
+
+
+def _shapes_the_code(plugin: str, key: str) -> bool:
+    """Whether the option ``key`` may change which functions the plugin generates (so enters the hash):
+    the plugin's own options (``ipopt.tol``, warm starts, ...) do not, except its Hessian approximation."""
+    if key == f"{plugin}.hessian_approximation":
+        return True
+    return not key.startswith(f"{plugin}.") and key not in RUN_OPTIONS
+
+
+def _build_library(generator: ca.Function, library: Path, compiler: list[str]) -> bool:
+    """Generate and compile the solver's functions into ``library`` (atomic rename); False on failure."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build_") as folder:
+        source = "nlp.c"
+        code = ca.CodeGenerator(source)
+        code.add(generator.oracle())  # "nlp": the library's entry point; then the derivatives the plugin uses
+        for function in generator.get_function():
+            code.add(generator.get_function(function))
+        code.generate(folder + os.sep)
+        private = Path(folder) / library.name
+        result = subprocess.run([*compiler, *FLAGS, source, "-o", private.name], cwd=folder,
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            reason = (result.stderr.strip().splitlines() or ["no message"])[-1]
+            _warn_once(f"sensorplan.ocp: compiling the NLP failed ({reason}); "
+                       "evaluating it in CasADi's virtual machine")
+            return False
+        os.replace(private, library)
+    return True
+
+
+def _warn_once(message: str) -> None:
+    if message not in _warned:
+        _warned.add(message)
+        print(message, file=sys.stderr)

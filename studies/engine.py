@@ -15,50 +15,66 @@ serial run: every row's seed is a function of (study, point, replicate) only.
 from __future__ import annotations
 
 import asyncio
-import importlib
 import hashlib
-import importlib.util
 import os
-import pkgutil
 import sqlite3
-import sys
 import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 from sensorplan.models import validation
 from sensorplan.models.errors import INTERRUPT_STATUSES, InputError, Interrupted, SolverInterrupted
 from sensorplan.studies import grid as grids
+from sensorplan.studies import registry
 from sensorplan.studies import store as stores
 from sensorplan.studies.progress import Progress
 from sensorplan.studies.study import Study
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 # ------------------------------------------------------------ finding studies
 
 
-def discover() -> tuple[dict[str, Study], dict[str, str]]:
-    """Every registered study (``STUDY`` of each module of :mod:`sensorplan.studies.catalog`), by name,
-    and the modules that fail to import (module name -> error), which never hide the others."""
-    from sensorplan.studies import catalog as package
+CATALOG = "sensorplan.studies.catalog"
 
+
+def study_names() -> list[str]:
+    """The names of the registered studies, sorted (no study module is imported)."""
+    return list(registry.entries(CATALOG))
+
+
+def discover(names=None) -> tuple[dict[str, Study], dict[str, str]]:
+    """The registered studies (``STUDY`` of each module of :mod:`sensorplan.studies.catalog`), by name,
+    and the modules that fail to load (module name -> error), which never hide the others.
+
+    Only the modules of ``names`` are imported when it is given.
+    """
     studies, broken = {}, {}
-    for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda i: i.name):
-        if info.name.startswith("_"):
+    for name, entry in registry.entries(CATALOG).items():
+        if names is not None and name not in names:
             continue
         try:
-            module = importlib.import_module(f"{package.__name__}.{info.name}")
+            studies[name] = _catalog_study(entry)
         except Exception as exc:  # noqa: BLE001 - one broken study module must not disable the CLI
-            broken[info.name] = f"fails to import: {describe_error(exc)}"
-            continue
-        study = getattr(module, "STUDY", None)
-        if isinstance(study, Study):
-            studies[study.name] = study
+            broken[entry.file_stem] = (str(exc) if isinstance(exc, InputError) and exc.field == "study"
+                                       else f"fails to import: {describe_error(exc)}")
     return studies, broken
+
+
+def _catalog_study(entry: registry.Entry) -> Study:
+    study = getattr(entry.load(), "STUDY", None)
+    if not isinstance(study, Study):
+        raise InputError("study", f"{entry.module} defines no STUDY = Study(...)")
+    if study.name != entry.name:
+        raise InputError("study", f"{entry.module} defines study {study.name!r}; its file must be named "
+                                  f"{study.name.replace('-', '_')}.py")
+    return study
 
 
 def catalog() -> dict[str, Study]:
@@ -72,21 +88,7 @@ def load_study_file(path) -> Study:
     The module is registered with cloudpickle to be pickled *by value*, so
     Dask workers (local or remote) run its code without importing the file.
     """
-    file = Path(path)
-    if not file.is_file():
-        raise InputError("study", f"no such study file: {path}")
-    digest = hashlib.sha256(str(file.resolve()).encode()).hexdigest()[:12]
-    name = f"sensorplan_user_study_{file.stem.replace('-', '_')}_{digest}"
-    spec = importlib.util.spec_from_file_location(name, file)
-    if spec is None or spec.loader is None:
-        raise InputError("study", f"{path} is not a Python file")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a broken user file is bad input
-        del sys.modules[name]
-        raise InputError("study", f"{path} fails to import: {import_failure(exc)}") from None
+    module = registry.load_file(path, "study", prefix="sensorplan_user_study")
     study = getattr(module, "STUDY", None)
     if not isinstance(study, Study):
         raise InputError("study", f"{path} defines no STUDY = Study(...)")
@@ -96,21 +98,14 @@ def load_study_file(path) -> Study:
     return study
 
 
-def import_failure(exc: BaseException) -> str:
-    """One line for a user's file that raised, or called ``sys.exit()``, at import."""
-    if isinstance(exc, SystemExit):
-        return f"it calls sys.exit({exc.code!r}) at import"
-    return describe_error(exc)
-
-
 def load_study(name_or_path: str) -> Study:
-    """A catalog study by name, or a study file by path (anything ending in ``.py``)."""
+    """A catalog study by name (only its module is imported), or a study file by path (``.py``)."""
     if name_or_path.endswith(".py") or "/" in name_or_path:
         return load_study_file(name_or_path)
-    studies = catalog()
-    if name_or_path not in studies:
-        raise InputError("study", f"unknown study {name_or_path!r}; registered: {', '.join(studies) or 'none'}")
-    return studies[name_or_path]
+    known = registry.entries(CATALOG)
+    if name_or_path not in known:
+        raise InputError("study", f"unknown study {name_or_path!r}; registered: {', '.join(known) or 'none'}")
+    return _catalog_study(known[name_or_path])
 
 
 # ------------------------------------------------------------ planning
@@ -414,6 +409,17 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
                                       "results.sqlite are intact: free space and rerun to export") from None
     failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
     return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
+
+
+def stored_rows(plan: Plan, out):
+    """The tidy table of ``plan``'s rows stored in ``out`` and the wall time of their last run
+    (no rows and None when ``out`` holds no store)."""
+    if not (Path(out) / stores.FILENAME).is_file():
+        return stores.table(plan.study.name, plan.tasks, []), None
+    with stores.Store(out) as store:
+        last = store.last_plan(plan.study.name)
+        rows = store.rows(plan.study.name, {t.param_hash for t in plan.tasks})
+    return stores.table(plan.study.name, plan.tasks, rows), (last[1] if last else None)
 
 
 def export_table(store: stores.Store, study_name: str, tasks: Sequence, folder) -> "pd.DataFrame":

@@ -380,16 +380,10 @@ def _listing(folder: Path) -> dict[str, str]:
 
 @pytest.fixture
 def workdir(tmp_path, monkeypatch):
-    from sensorplan.studies import verify
-
     for name, text in FILES.items():
         (tmp_path / name).write_text(text)
     monkeypatch.chdir(tmp_path)
-    verify.load_builtin_checks()
-    checks = dict(verify._REGISTRY)
-    yield tmp_path
-    verify._REGISTRY.clear()  # a plugin's deliberately broken checks must not reach other tests
-    verify._REGISTRY.update(checks)
+    return tmp_path
 
 
 def _assert_one_line_naming(field: str, code, out: str, err: str) -> None:

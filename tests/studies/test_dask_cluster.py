@@ -100,7 +100,7 @@ def local_client():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(engine.catalog()))
+@pytest.mark.parametrize("name", engine.study_names())
 def test_every_quick_study_gives_one_table_serial_local_and_cluster(name, shared_cluster, local_client, tmp_path,
                                                                      same_table):
     """Serial, `--workers 2` (LocalCluster) and `--scheduler` (scheduler + 2 workers): the same table."""

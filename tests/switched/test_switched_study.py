@@ -24,7 +24,6 @@ def test_random_3d_rows_are_certified():
     row = STUDY.run({"horizon": 6, "n_states": 2, "problem": "random-3d"}, 1)
     assert row["exact_certificate"] <= 6e-10 and row["exact_lower_bound"] <= row["exact_upper_bound"]
     assert row["sdre_gap"] >= -1e-9 and row["minlp_status"] == "skipped"
-    assert row["sdre_missed"] == (row["sdre_gap"] > 1e-6)
 
 
 def test_claims_and_plots(tmp_path):
@@ -34,8 +33,8 @@ def test_claims_and_plots(tmp_path):
                   problem="random-3d") for s in range(2)]
     results = pd.DataFrame(rows)
     for claim in STUDY.claims:
-        result = claim.evaluate(results)
-        assert isinstance(result.reproduced, bool) and np.isfinite(result.value)
+        (result,) = claim.evaluate(results)
+        assert result.verdict == "inconclusive" and np.isfinite(result.value)  # 4 instances: below the minimum n
     paths = STUDY.plots[0](results, tmp_path)
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
 
@@ -51,6 +50,6 @@ def test_chapter6_rows_are_stored_and_drawn_from_the_store(tmp_path):
     np.testing.assert_array_equal(arrays["exact_x"], exact.x)
     np.testing.assert_array_equal(arrays["exact_modes"], exact.modes)
     assert example["exact_cost"] == exact.cost
-    assert [c.evaluate(frame).details.get("instances", 1) for c in STUDY.claims][0] == 1  # random rows only
+    assert [c.evaluate(frame)[0].n for c in STUDY.claims][0] == 1  # random rows only
     paths = STUDY.plots[0](frame, tmp_path / "figures")
     assert [p.name for p in paths] == ["switched_lq_states.png", "switched_lq_gaps.png"]
