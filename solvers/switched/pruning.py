@@ -1,8 +1,9 @@
 """Pruning a set of quadratic forms without changing ``min_a x' P_a x`` (up to a stated slack).
 
 The exact switched-LQR value function is ``V(x) = min_{P in H} x'Px`` over the
-Riccati images (6.19) of every mode sequence (:mod:`sensorplan.solvers.switched.exact`); a matrix ``P_a`` is *redundant*
-when the others already lie below it in every direction. The tests here are
+Riccati images (6.19) of every mode sequence (:mod:`sensorplan.solvers.switched.exact`);
+a matrix ``P_a`` is *redundant* when the others already lie below it in every
+direction. The tests here are
 hand-written (no library decides this covering problem):
 
 * ``"dominance"`` -- ``P_a`` dropped when a single other ``P_b <= P_a`` (Loewner);
