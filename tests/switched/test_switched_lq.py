@@ -22,7 +22,7 @@ CASES = ([(s, 2, 2, 12) for s in range(6)] + [(s, 3, 2, 7) for s in range(6, 10)
 @pytest.mark.parametrize("seed,modes,states,horizon", CASES)
 def test_exact_equals_brute_force(seed, modes, states, horizon):
     problem = random_switched_lq(seed, n_modes=modes, n_states=states, N=horizon)
-    exact = solve_exact(problem, eps=1e-12)
+    exact = solve_exact(problem, slack=5e-11)
     reference, _ = brute_force(problem)
     assert abs(exact.cost - reference) <= 1e-9 * reference
     assert exact.lower_bound <= reference * (1 + 1e-12) and exact.upper_bound >= reference * (1 - 1e-12)
@@ -69,6 +69,14 @@ def test_relaxed_le_exact_le_minlp_and_sdre(problem):
     assert relaxed.lower_bound <= exact.cost + tol
     assert exact.cost <= minlp.cost + tol and exact.cost <= sdre.cost + tol
     assert abs(minlp.cost - exact.cost) <= 1e-6 * exact.cost  # convex MIQP: bonmin is global
+
+
+def test_minlp_warm_start_is_the_incumbent_floor():
+    problem = random_switched_lq(2, n_modes=3, n_states=2, N=6)
+    sdre, exact = solve_sdre(problem), solve_exact(problem)
+    minlp = solve_minlp(problem, time_limit_s=60.0, warm_start=sdre)
+    assert minlp.cost <= sdre.cost * (1 + 1e-12)
+    assert minlp.status.startswith("SUCCESS") and abs(minlp.cost - exact.cost) <= 1e-6 * exact.cost
 
 
 def test_single_mode_riccati_converges_to_dlqr():
@@ -144,7 +152,8 @@ def test_cli_bad_input_exit_2(case, tmp_path):
     assert len(lines) == 1 and field in lines[0] and result.stdout == ""
 
 
-@pytest.mark.parametrize("args", [("--horizon", "0"), ("--x0", "1,2,3"), ("--horizon", "abc")])
+@pytest.mark.parametrize("args", [("--horizon", "0"), ("--x0", "1,2,3"), ("--horizon", "abc"), ("--slack", "-1"),
+                                  ("--max-set-size", "0"), ("--time-limit", "nan")])
 def test_cli_bad_options_exit_2(args, tmp_path):
     result = _cli(*args, tmp_path=tmp_path)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
@@ -159,7 +168,7 @@ def test_api_bad_input_names_field():
 def test_relaxed_pruning_3d_is_certified():
     problem = random_switched_lq(0, n_modes=3, n_states=3, N=5)
     reference, _ = brute_force(problem)
-    relaxed = solve_exact(problem, eps=0.05, use_lmi=True)
+    relaxed = solve_exact(problem, slack=0.05, pruning="lmi")
     assert relaxed.lower_bound <= reference * (1 + 1e-12) <= relaxed.upper_bound * (1 + 2e-12)
     assert abs(relaxed.cost - relaxed.upper_bound) <= 1e-9 * reference
     assert np.all(relaxed.slack <= 0.05 + 1e-12)
@@ -169,7 +178,7 @@ def test_lmi_pruning_keeps_envelope_within_slack():
     rng = np.random.default_rng(8)
     G = rng.standard_normal((40, 3, 3))
     P = G @ np.swapaxes(G, 1, 2) + 0.5 * np.eye(3)
-    stats = prune(P, eps=0.02, use_lmi=True)
+    stats = prune(P, slack=0.02, method="lmi")
     X = rng.standard_normal((20000, 3))
     full = np.einsum("si,aij,sj->as", X, P, X).min(0)
     pruned = np.einsum("si,aij,sj->as", X, P[stats.keep], X).min(0)
