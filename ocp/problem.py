@@ -853,8 +853,7 @@ class OCP:
 
     def _shifted(self, warm: Solution, nlp: NLP) -> tuple[np.ndarray, dict]:
         """Primal start and multipliers of ``warm`` shifted one interval (multipliers when the layout matches)."""
-        x, u = np.vstack([warm.x[1:], warm.x[-1:]]), np.vstack([warm.u[1:], warm.u[-1:]])
-        w0 = nlp.pack(x, u, warm.T if self.free_time else None)
+        w0 = nlp.shift_primal(nlp.pack(warm.x, warm.u, warm.T if self.free_time else None))
         same_layout = warm.time_state == nlp.time_state and warm.lam_g is not None \
             and warm.lam_g.shape == nlp.lbg.shape and warm.lam_x.shape == nlp.lbw.shape
         if not same_layout:

@@ -201,8 +201,9 @@ def solve_minlp(problem: SwitchedLQ, time_limit_s: float = 120.0, upper_bound: f
         return trajectory(problem, "minlp (warm start)", warm_start.modes, warm_start.u,
                           "SUCCESS (no solution below the warm start)", elapsed,
                           upper_bound=float(warm_start.cost))
-    if warm_start is None or (sol.success and problem.cost(modes, u) <= warm_start.cost):
-        return trajectory(problem, "minlp", modes, u, sol.status, elapsed, upper_bound=problem.cost(modes, u))
+    cost = problem.cost(modes, u)
+    if warm_start is None or (sol.success and cost <= warm_start.cost):
+        return trajectory(problem, "minlp", modes, u, sol.status, elapsed, upper_bound=cost)
     return trajectory(problem, "minlp (warm start)", warm_start.modes, warm_start.u, sol.status, elapsed,
                       upper_bound=float(warm_start.cost))
 
