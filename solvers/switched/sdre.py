@@ -69,15 +69,15 @@ def solve_sdre(problem: SwitchedLQ, max_sweeps: int = 50, x_guess=None) -> Switc
     for _ in range(max_sweeps):
         modes = _backward_sweep(problem, x)
         key = modes.tobytes()
-        result = fixed_sequence_lq(problem, modes)
-        if best is None or result.cost < best.cost:
-            best = result
-        if seen and key == seen[-1]:
+        if seen and key == seen[-1]:  # a sequence seen before: its result is already in ``best``
             status = "converged"
             break
         if key in seen:
             status = "cycle"
             break
         seen.append(key)
+        result = fixed_sequence_lq(problem, modes)
+        if best is None or result.cost < best.cost:
+            best = result
         x = result.x
     return trajectory(problem, "sdre", best.modes, best.u, status, time.perf_counter() - start)

@@ -41,7 +41,7 @@ import numpy as np
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, SwitchedTrajectory, trajectory
 from sensorplan.ocp.problem import OCP
-from sensorplan.solvers.switched.exact import riccati_step
+from sensorplan.solvers.switched.exact import fixed_sequence_riccati
 
 
 def _quad(v, M) -> ca.SX:
@@ -127,13 +127,9 @@ def disaggregated_ocp(problem: SwitchedLQ, m_x: float, m_u: float, discrete: boo
 
 def _upper_bound(problem: SwitchedLQ) -> float:
     """The best single-mode finite-horizon LQR cost: a feasible value of (6.17)."""
-    best = np.inf
-    for mode in range(1, problem.n_modes + 1):
-        P = problem.Pf
-        for _k in range(problem.N):
-            P, _gain = riccati_step(problem, mode, P)
-        best = min(best, float(problem.x0 @ P @ problem.x0))
-    return best
+    x0 = problem.x0
+    return min(float(x0 @ fixed_sequence_riccati(problem, np.full(problem.N, mode))[0][0] @ x0)
+               for mode in range(1, problem.n_modes + 1))
 
 
 def _decode(problem: SwitchedLQ, sol):
