@@ -37,8 +37,7 @@ class Run:
 
     ``truth`` (T+1, 7), ``estimate`` (T+1, 7), ``std`` (T+1, 7) EKF standard
     deviations, ``controls`` (T, 2), ``detected`` (T,) bool (target measured at
-    step k+1), ``nees`` (T,) posterior NEES, ``p_d`` (T,) predicted P_d of the
-    chosen control.
+    step k+1), ``nees`` (T,) posterior NEES.
     """
 
     truth: np.ndarray
