@@ -72,7 +72,7 @@ def converge(loop: ClosedLoop, workspace: Workspace, q, settling: Settling = Set
     steps = int(round(settling.window / dt))
     while True:
         tr = simulate(loop, workspace, chi, t_final=settling.chunk, dt=dt, xi=xi, beta=beta,
-                         stop_when_measured=True)
+                      stop_when_measured=True)
         elapsed += settling.chunk
         if tr.measured:
             return Convergence(min(tr.measured, key=tr.measured.get), tr.chi[-1], True)

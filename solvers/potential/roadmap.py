@@ -151,7 +151,7 @@ def connect(planner: ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max:
     others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
     try:
         tr = simulate(planner, single, start_chi, t_final=t_max, xi=xi, beta=beta, measure=False,
-                         standing=others)
+                      standing=others)
     except SolverError:
         return None
     hit = np.flatnonzero(tr.mode > 0)
@@ -166,7 +166,7 @@ def connect(planner: ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max:
         if any(o.distance(p) <= r for o in workspace.obstacles):
             return None
     return Trajectory(tr.t[:k + 1], tr.chi[:k + 1], tr.u[:k + 1], tr.mode[:k + 1], tr.lyap[:k + 1],
-                         tr.lyap_dot[:k + 1], tr.rho[:k + 1])
+                      tr.lyap_dot[:k + 1], tr.rho[:k + 1])
 
 
 def build_roadmap(workspace: Workspace, chi_trapped, grid: SamplingGrid, rng: np.random.Generator,

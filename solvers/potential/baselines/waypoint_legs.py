@@ -52,7 +52,7 @@ class WaypointRobot:
         (time stamped). Returns whether the leg ended at its goal (not at ``t_max``).
         """
         leg = simulate(self.planner, self._single_goal, self.chi, t_final=t_max, dt=self.dt,
-                          xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
+                       xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
         arrived = leg.mode > 0
         if settle:
             arrived &= np.abs(wrap_angle(leg.chi[:, 2] - heading)) <= self.heading_tolerance
