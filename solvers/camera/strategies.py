@@ -63,17 +63,19 @@ def plan_mi(sets: Sequence[ParticleSet], zooms: Sequence[ZoomLevel], fallback) -
     (Gaussian approximation); each particle is weighted by its probability, so
     the rectangle search maximises ``sum_j P(target j in FOV) MI_j``.
     """
+    covs = [_particle_cov(ps) for ps in sets]  # the same at every zoom level
     weights = []
     for z in zooms:
-        per = []
-        for ps in sets:
-            pts = ps.positions.reshape(-1, 2)
-            w = ps.weights.ravel()
-            cov = np.cov(pts.T, aweights=w + 1e-300) if pts.shape[0] > 1 else np.eye(2)
-            mi = 0.5 * np.linalg.slogdet(np.eye(2) + cov / z.sigma_x**2)[1]
-            per.append(w * mi)
+        per = [ps.weights.ravel() * (0.5 * np.linalg.slogdet(np.eye(2) + cov / z.sigma_x**2)[1])
+               for ps, cov in zip(sets, covs)]
         weights.append(np.concatenate(per) if per else np.zeros(0))
     return _search(_points(sets), weights, zooms, fallback)
+
+
+def _particle_cov(ps: ParticleSet) -> np.ndarray:
+    """Weighted covariance (2, 2) of a cloud's positions, the identity for a single particle."""
+    pts = ps.positions.reshape(-1, 2)
+    return np.cov(pts.T, aweights=ps.weights.ravel() + 1e-300) if pts.shape[0] > 1 else np.eye(2)
 
 
 def plan_heuristic(sets: Sequence[ParticleSet], seen_last: Sequence[bool], previous: FovChoice, zooms: Sequence[ZoomLevel]) -> FovChoice:
