@@ -207,9 +207,15 @@ def algorithm_a1(situation: Situation, params: TrackingParameters, u0=(0.0, 0.0)
     return A1Result(u, p, iteration, "max iterations")
 
 
+def inscribed_circle_offset(alpha: float, gamma: float) -> float:
+    """Distance (m) from the robot, along its heading, to the centre ``x_p`` of the largest circle
+    inscribed in the sector FOV of opening ``alpha`` (rad) and radius ``gamma`` (m), (5.5)."""
+    return gamma / (1.0 + math.sin(0.5 * alpha)) if alpha < math.pi else 0.5 * gamma
+
+
 def inscribed_circle_center(robot, alpha: float, gamma: float) -> np.ndarray:
     """Centre ``x_p`` of the largest circle inscribed in the sector FOV (5.5)."""
-    distance = gamma / (1.0 + math.sin(0.5 * alpha)) if alpha < math.pi else 0.5 * gamma
+    distance = inscribed_circle_offset(alpha, gamma)
     return np.asarray(robot[:2]) + distance * np.array([math.cos(robot[2]), math.sin(robot[2])])
 
 

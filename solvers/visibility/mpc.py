@@ -20,8 +20,6 @@ shifted solution. H = 1 is the one-step problem (4.93)-(4.94).
 """
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 import numpy as np
 
@@ -29,7 +27,7 @@ from sensorplan.models.detection import detection_probability_expr
 from sensorplan.models.tracking import TrackingParameters, target_noise
 from sensorplan.models.unicycle import discrete_rhs
 from sensorplan.ocp.problem import OCP
-from sensorplan.solvers.visibility.controllers import Situation, potential_control
+from sensorplan.solvers.visibility.controllers import Situation, inscribed_circle_offset, potential_control
 
 
 def _sym2(v):
@@ -65,7 +63,7 @@ class InformationMPC:
         ocp.add_stage_cost(-detection_probability_expr(discrete_rhs(q, u, dt), mean, cov,
                                                        params.alpha, params.gamma))
         mean_h, _ = predicted(horizon)
-        inscribed = params.gamma / (1 + math.sin(0.5 * params.alpha)) if params.alpha < math.pi else 0.5 * params.gamma
+        inscribed = inscribed_circle_offset(params.alpha, params.gamma)
         x_p = q[0:2] + inscribed * ca.vertcat(ca.cos(q[2]), ca.sin(q[2]))
         ocp.add_terminal_cost(distance_weight * ca.sumsqr(x_p - mean_h))
         ocp.subject_to_initial(q == q0)
