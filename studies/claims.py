@@ -520,12 +520,6 @@ def exceeds(a, b, text: str, source: str, *, id: str, margin: float = 0.0, paire
                  unit, alpha, min_n, tuple(by), family_size)
 
 
-def paired_differences(frame: pd.DataFrame, a, b, pair_on: Sequence[str] | None = None) -> np.ndarray:
-    """``A - B`` per pair of rows (see :func:`exceeds`)."""
-    (name_a, where_a), (name_b, where_b) = _target(a), _target(b)
-    return _paired(frame, name_a, where_a, name_b, where_b, pair_on)
-
-
 def _paired(frame, name_a, where_a, name_b, where_b, pair_on) -> np.ndarray:
     if name_a not in frame or name_b not in frame:
         return np.array([])
