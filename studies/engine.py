@@ -497,8 +497,9 @@ def _results(study: Study, todo: list, client):
     from dask.distributed import as_completed
 
     payload = cloudpickle.dumps(study.run)
-    workers = sorted(client.nthreads())
-    chunks = Chunker(todo, max(1, sum(client.nthreads().values())), groups_of(study, todo))
+    nthreads = client.nthreads()  # one scheduler round trip
+    workers = sorted(nthreads)
+    chunks = Chunker(todo, max(1, sum(nthreads.values())), groups_of(study, todo))
     home = {}  # group -> the worker it is kept on (its per-process caches stay warm)
     futures: dict = {}
     completed = as_completed()
