@@ -262,10 +262,10 @@ def _brief(summary: dict) -> dict:
 def _claim_lines(claims) -> list[str]:
     """One line per claim (cells indented under their family), verdicts from the claim protocol."""
     from sensorplan.studies.format import number
+    from sensorplan.studies.results import decided
 
-    top = [c for c in claims if not c.get("family")]
-    decided = sum(c["verdict"] != "inconclusive" for c in top)
-    lines = [f"  {decided} of {len(top)} claims decided at this size"]
+    top = sum(1 for c in claims if not c.get("family"))
+    lines = [f"  {decided(claims)} of {top} claims decided at this size"]
     for c in claims:
         indent = "      " if c.get("family") else "  "
         lo, hi = c["ci95"]
