@@ -73,8 +73,9 @@ def _exact(problem, args):
     return _solve_exact(problem, args).to_dict()
 
 
-def _with_gap(problem, result: dict, args) -> dict:
-    exact = _solve_exact(problem, args)
+def _with_gap(problem, result: dict, args, exact=None) -> dict:
+    """``result`` with the gap to the exact optimum (``exact``: that solve, when already made)."""
+    exact = _solve_exact(problem, args) if exact is None else exact
     result["exact_cost"] = float(exact.cost)
     scale = abs(exact.cost) if exact.cost else 1.0
     result["relative_gap"] = (result["cost"] - exact.cost) / scale
@@ -92,7 +93,8 @@ def _sdre(problem, args):
 def _shooting(problem, args):
     from sensorplan.solvers.switched.shooting import fixed_sequence_qp
 
-    return _with_gap(problem, fixed_sequence_qp(problem, _solve_exact(problem, args).modes).to_dict(), args)
+    exact = _solve_exact(problem, args)
+    return _with_gap(problem, fixed_sequence_qp(problem, exact.modes).to_dict(), args, exact)
 
 
 def _minlp(problem, args):
@@ -105,7 +107,7 @@ def _minlp(problem, args):
         result = solve_minlp(problem, time_limit_s=args.time_limit, warm_start=warm).to_dict()
     # the convex relaxation's optimum: a proven lower bound whatever bonmin's status
     result["lower_bound"] = solve_relaxed(problem, upper_bound=result["cost"]).lower_bound
-    return _with_gap(problem, result, args)
+    return _with_gap(problem, result, args, warm if args.warm_start == "exact" else None)
 
 
 def _relaxed(problem, args):
