@@ -74,7 +74,7 @@ def _exact(problem, args):
 
 
 def _with_gap(problem, result: dict, args, exact=None) -> dict:
-    """``result`` with its gap to the exact optimum (``exact``: that solution, when already solved)."""
+    """``result`` with the gap to the exact optimum (``exact``: that solve, when already made)."""
     exact = _solve_exact(problem, args) if exact is None else exact
     result["exact_cost"] = float(exact.cost)
     scale = abs(exact.cost) if exact.cost else 1.0
