@@ -26,6 +26,7 @@ Polygons are :class:`shapely.Polygon`; everything is in metres and radians.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -112,6 +113,23 @@ class Workspace:
     @property
     def bounds(self) -> Polygon:
         return shapely.box(0.0, 0.0, self.width, self.height)
+
+    @cached_property
+    def obstacle_array(self) -> np.ndarray:
+        """The obstacles as a numpy object array (for shapely's vectorised predicates)."""
+        return np.array(self.obstacles, dtype=object).reshape(-1)
+
+    def shrunk_bounds(self, margin: float) -> Polygon:
+        """``W`` shrunk by ``margin`` m (the positions a disc of radius ``margin`` can take),
+        computed once per margin: a workspace is immutable."""
+        cache = self._shrunk_cache
+        if margin not in cache:
+            cache[margin] = self.bounds.buffer(-margin)
+        return cache[margin]
+
+    @cached_property
+    def _shrunk_cache(self) -> dict:
+        return {}
 
 
 def _check_shapes(field: str, shapes) -> None:
@@ -228,10 +246,10 @@ def target_goal(target: Polygon, robot: Robot, x_from, workspace: Workspace | No
     beta = goal_heading(x_from, target)
     piece = c_target_slice(target, robot, beta)
     if workspace is not None:
-        free = piece.intersection(workspace.bounds.buffer(-robot.radius))
-        for obstacle in workspace.obstacles:
-            if obstacle.distance(piece) <= robot.radius:
-                free = free.difference(c_obstacle(obstacle, robot))
+        free = piece.intersection(workspace.shrunk_bounds(robot.radius))
+        obstacles = workspace.obstacle_array
+        for obstacle in obstacles[shapely.distance(obstacles, piece) <= robot.radius]:
+            free = free.difference(c_obstacle(obstacle, robot))
         if not free.is_empty and free.area > 1e-6:
             piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
             # the free part may be non-convex: use the pole of inaccessibility

@@ -501,21 +501,23 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
     M = loop.n_targets
     nd = loop.n_dilated
 
-    def plan(c):  # goal centres, headings and [i, packed CT'_i] rows seen from position c
-        found = [target_goal(t, robot, c[:2], workspace) for t in workspace.targets]
-        return (*_centres_headings(found), pack_dilated(found, loop.gains, nd))
+    unclassified = np.ones(M) if active is None else np.asarray(active, float).copy()
+    mask = np.array([np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
+                     for r in range(R)] + [np.zeros(M)] * len(standing))
+    placeholder = _placeholder_goals(workspace, nd)
+
+    def plan(r, c):  # goal centres, headings and packed CT'_i seen from position c
+        return _active_goals(workspace, robot, c, np.flatnonzero(unclassified * mask[r] > 0.5), loop.gains, nd,
+                             placeholder)
 
     if xi is None:
-        goals = [plan(c) for c in chis]
+        goals = [plan(r, c) for r, c in enumerate(chis)]
     else:  # goals given as points: no dilated C-target
         goals = [(np.asarray(x, float), np.asarray(b, float), pack_points(x, nd)) for x, b in zip(xi, beta)]
     # robots standing in place are team members that never move: they repel, they are not returned
     moving, R = R, R + len(standing)
     chis = np.array(chis + [np.r_[x, 0.0, 0.0] for x in standing])
     goals += [goals[0]] * len(standing)
-    unclassified = np.ones(M) if active is None else np.asarray(active, float).copy()
-    mask = np.array([np.ones(M) if assigned is None else np.isin(np.arange(M), assigned[r]).astype(float)
-                     for r in range(moving)] + [np.zeros(M)] * len(standing))
     slots = [ObstacleSlots(workspace, loop) for _ in range(R)]  # one selection cache per robot
     finder = TargetFinder(workspace, robot)
     team = TeamStepper(loop)
@@ -568,7 +570,7 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
             break
         if replan:  # goals and the potential change: recompute this step's controls
             for r in np.flatnonzero(~done):
-                goals[r] = plan(chis[r])
+                goals[r] = plan(r, chis[r])
                 team.xi[r], team.beta[r], team.dilated[r] = goals[r]
                 team.was_near[r] = 0.0
             np.multiply(unclassified, mask, out=team.active)
@@ -577,6 +579,28 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
         t += dt
     records, alive = records[:last + 1], alive[:last + 1]
     return [_trajectory(records[alive[:, r], r], measured[r]) for r in range(moving)]
+
+
+def _placeholder_goals(workspace: Workspace, n_dilated: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Goal inputs ``(xi, beta, dilated)`` for targets a robot is not attracted by: the target
+    centroids as point goals. An inactive target's factor in (4.10) is its saturation (and its
+    attraction in the classical field is zero) whatever its goal, so these values never reach
+    an output of a robot with an active target."""
+    xi = np.array([t.centroid.coords[0] for t in workspace.targets], float).ravel()
+    return xi, np.zeros(len(workspace.targets)), pack_points(xi, n_dilated)
+
+
+def _active_goals(workspace: Workspace, robot: Robot, x_from, wanted, gains: Gains, n_dilated: int, placeholder):
+    """``(xi, beta, dilated)`` with the goals (and dilated C-targets) seen from ``x_from`` of the
+    targets ``wanted`` and ``placeholder`` entries for the others (the goal of every target costs
+    a shapely overlay and an inscribed circle, and only the active ones enter the controls)."""
+    xi, beta, dilated = (a.copy() for a in placeholder)
+    width = 2 * n_dilated
+    for i in wanted:
+        goal = target_goal(workspace.targets[i], robot, x_from[:2], workspace)
+        xi[2 * i:2 * i + 2], beta[i] = goal.xi, goal.beta
+        dilated[width * i:width * (i + 1)] = pack_dilated([goal], gains, n_dilated)
+    return xi, beta, dilated
 
 
 def _trajectory(rows, measured) -> Trajectory:

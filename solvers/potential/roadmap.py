@@ -161,10 +161,9 @@ def connect(planner: ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max:
     r = planner.robot.radius
     if len(others) and np.min(np.linalg.norm(tr.chi[:k + 1, None, :2] - others[None], axis=2)) <= 2 * r:
         return None
-    for chi in tr.chi[:k + 1]:
-        p = Point(chi[:2])
-        if any(o.distance(p) <= r for o in workspace.obstacles):
-            return None
+    positions = shapely.points(tr.chi[:k + 1, :2])
+    if np.any(shapely.distance(workspace.obstacle_array[:, None], positions[None, :]) <= r):
+        return None
     return Trajectory(tr.t[:k + 1], tr.chi[:k + 1], tr.u[:k + 1], tr.mode[:k + 1], tr.lyap[:k + 1],
                       tr.lyap_dot[:k + 1], tr.rho[:k + 1])
 

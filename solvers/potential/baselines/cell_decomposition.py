@@ -15,10 +15,12 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import shapely
-from shapely import Point
+from shapely import GeometryType, Point
 
 from sensorplan.models.geometry import Robot, Workspace, c_obstacle, target_goal
 from sensorplan.solvers.potential.baselines.ird import follow_graph
+
+LINESTRING, MULTILINESTRING = int(GeometryType.LINESTRING), int(GeometryType.MULTILINESTRING)
 
 
 def decompose(workspace: Workspace, robot: Robot, slices) -> tuple[list, list]:
@@ -40,25 +42,33 @@ def decompose(workspace: Workspace, robot: Robot, slices) -> tuple[list, list]:
 
 
 def connectivity_graph(cells) -> tuple[nx.Graph, np.ndarray]:
-    """Nodes: cell centroids and midpoints of shared edges; arcs: centroid-midpoint segments."""
+    """Nodes: cell centroids and midpoints of shared edges; arcs: centroid-midpoint segments.
+
+    Two cells are joined when their intersection is a line of positive length (a shared edge
+    or part of one). The candidate pairs are the cells whose geometries intersect (STRtree with
+    the ``intersects`` predicate), their intersections computed in one vectorised shapely call;
+    the midpoints are numbered in the order of the pairs (cell ``i`` ascending, then the tree's
+    order of its neighbours).
+    """
     pts = [np.asarray(c.centroid.coords[0]) for c in cells]
     G = nx.Graph()
     for i, p in enumerate(pts):
         G.add_node(i, pos=p)
-    tree = shapely.STRtree(cells)
-    for i, cell in enumerate(cells):
-        for j in tree.query(cell):
-            if j <= i:
-                continue
-            shared = cell.intersection(cells[j])
-            if shared.geom_type not in ("LineString", "MultiLineString") or shared.length < 1e-6:
-                continue
-            mid = np.asarray(shared.interpolate(0.5, normalized=True).coords[0])
-            k = len(pts)
-            pts.append(mid)
-            G.add_node(k, pos=mid)
-            G.add_edge(i, k, length=float(np.linalg.norm(pts[i] - mid)))
-            G.add_edge(int(j), k, length=float(np.linalg.norm(pts[int(j)] - mid)))
+    if not cells:
+        return G, np.array(pts)
+    first, second = shapely.STRtree(cells).query(cells, predicate="intersects")
+    later = second > first
+    first, second = first[later], second[later]
+    array = np.array(cells, dtype=object)
+    shared = shapely.intersection(array[first], array[second])
+    lines = np.isin(shapely.get_type_id(shared), (LINESTRING, MULTILINESTRING)) & ~(shapely.length(shared) < 1e-6)
+    mids = shapely.get_coordinates(shapely.line_interpolate_point(shared[lines], 0.5, normalized=True))
+    for i, j, mid in zip(first[lines].tolist(), second[lines].tolist(), mids):
+        k = len(pts)
+        pts.append(mid)
+        G.add_node(k, pos=mid)
+        G.add_edge(i, k, length=float(np.linalg.norm(pts[i] - mid)))
+        G.add_edge(j, k, length=float(np.linalg.norm(pts[j] - mid)))
     return G, np.array(pts)
 
 

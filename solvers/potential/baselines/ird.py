@@ -166,8 +166,8 @@ def _plan(G, pts, x, free: FreeSpace, k: int, unclassified, goal_node, values, w
     links = [int(j) for j in near if free.segment_free(x, pts[j])] or [int(near[0])]
     G.add_node(HERE)
     G.add_edges_from((HERE, j, {"length": float(d[j])}) for j in links)
-    try:
-        dist, paths = nx.single_source_dijkstra(G, HERE, weight="length")  # (4.2)
+    try:  # (4.2); the predecessors give the same paths as single_source_dijkstra without building them all
+        pred, dist = nx.dijkstra_predecessor_and_distance(G, HERE, weight="length")
     finally:
         G.remove_node(HERE)
     best, best_R = None, -np.inf
@@ -177,7 +177,16 @@ def _plan(G, pts, x, free: FreeSpace, k: int, unclassified, goal_node, values, w
             best, best_R = int(i), w_V * values[i] - w_D * dist[node]
     if best is None:
         return None
-    return best, pts[paths[goal_node[best]][1:]]
+    return best, pts[_path_from(pred, HERE, goal_node[best])[1:]]
+
+
+def _path_from(pred: dict, source, node) -> list:
+    """The shortest path from ``source`` to ``node`` along the first predecessors: networkx's own
+    path (later entries are ties, and a zero-length arc can make the source a tie of a neighbour)."""
+    path = [node]
+    while path[-1] != source:
+        path.append(pred[path[-1]][0])
+    return path[::-1]
 
 
 def _follow(robot: WaypointRobot, free: FreeSpace, waypoints, beta: float, horizon: float, leg_time: float,
