@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorplan.models.errors import InputError
-from sensorplan.models.geometry import Workspace
-from sensorplan.solvers.potential.controller import ClosedLoop, goals_from, simulate
+from sensorplan.models.geometry import Workspace, in_c_target
+from sensorplan.solvers.potential.controller import (ClosedLoop, ObstacleSlots, TargetFinder, goals_from, pack_points,
+                                                      simulate)
 from sensorplan.solvers.potential.roadmap import SamplingGrid, absorbing_chain, sampling_grid
 
 
@@ -80,6 +81,124 @@ def converge(loop: ClosedLoop, workspace: Workspace, q, settling: Settling = Set
         if moved < settling.tolerance or elapsed >= settling.t_max:
             return Convergence(-1, tr.chi[-1], bool(moved < settling.tolerance))
         chi = tr.chi[-1]
+
+
+def converge_all(loop: ClosedLoop, workspace: Workspace, qs, settling: Settling = Settling(),
+                 batch: int = 64) -> list[Convergence]:
+    """:func:`converge` from every milestone of ``qs`` (n, 3), the runs evaluated side by side.
+
+    ``batch`` runs share one call of the closed loop mapped over its columns (CasADi ``map`` of
+    :attr:`ClosedLoop.team`: the same code per column, so every run is bit for bit the run of
+    :func:`converge`); a column whose run ends takes the next milestone. Each run keeps what one
+    :func:`converge` keeps: its goals seen from its milestone, and per chunk of ``settling.chunk``
+    s a fresh switching mode and obstacle selection.
+    """
+    if loop.n_others:
+        raise InputError("loop", "converge_all runs single robots (a loop built with n_others = 0)")
+    qs = np.asarray(qs, float).reshape(-1, 3)
+    runs = _BatchedRuns(loop, workspace, settling, min(batch, len(qs)))
+    return runs.run(qs) if len(qs) else []
+
+
+class _BatchedRuns:
+    """The columns of :func:`converge_all`: per column the state of one :func:`converge` call
+    (step within its chunk, elapsed time, recent positions, obstacle selection, finder)."""
+
+    def __init__(self, loop: ClosedLoop, workspace: Workspace, settling: Settling, width: int):
+        self.loop, self.ws, self.settling, self.K = loop, workspace, settling, width
+        self.dt = 0.05  # the 20 Hz loop of 5.1, as in converge
+        self.n = int(round(settling.chunk / self.dt))
+        self.window = int(round(settling.window / self.dt))
+        f = loop.team.map(width)
+        self._buffer, self._eval = f.buffer()
+        self.inputs = {f.name_in(i): np.zeros(f.nnz_in(i)) for i in range(f.n_in())}
+        self.outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        for i in range(f.n_in()):
+            self._buffer.set_arg(i, memoryview(self.inputs[f.name_in(i)]))
+        for i, a in enumerate(self.outputs):
+            self._buffer.set_res(i, memoryview(a))
+        self.view = {name: a.reshape(width, -1) for name, a in self.inputs.items()}  # row = column of the map
+        self.view["dt"][:] = self.dt
+        self.view["V"][:] = workspace.values
+        self.view["size"][:] = (workspace.width, workspace.height)
+        self.view["active"][:] = 1.0  # a run stops at its first measurement
+        self.finder = TargetFinder(workspace, loop.robot)
+
+    def run(self, qs: np.ndarray) -> list[Convergence]:
+        K, n, settling = self.K, self.n, self.settling
+        results = [None] * len(qs)
+        job = np.full(K, -1)  # milestone of each column (-1: idle)
+        step = np.zeros(K, int)  # step within the column's chunk
+        elapsed = np.zeros(K)
+        chi = np.zeros((K, 4))
+        positions = np.zeros((K, n + 1, 2))
+        selector = ObstacleSlots(self.ws, self.loop)
+        selected_at = np.full((K, 2), np.nan)  # where each column's obstacle selection was made (nan: none yet)
+        chi_next, mode = self.outputs[0].reshape(K, 4), self.outputs[2].reshape(K, 1)
+        finder = self.finder
+        queue = iter(range(len(qs)))
+
+        def start(c, state, q_index=None):  # a new converge call, or its next chunk
+            if q_index is not None:
+                job[c] = q_index
+                xi, beta = goals_from(self.ws, self.loop.robot, qs[q_index, :2])
+                self.view["xi"][c], self.view["beta"][c] = xi, beta
+                self.view["dilated"][c] = pack_points(xi, self.loop.n_dilated)
+                elapsed[c] = 0.0
+            chi[c] = state
+            step[c] = 0
+            self.view["was_near"][c] = 0.0
+            selected_at[c] = np.nan
+
+        def next_job(c):
+            k = next(queue, None)
+            if k is None:
+                job[c] = -1
+            else:
+                start(c, np.r_[qs[k, :3], 0.0], k)
+
+        for c in range(K):
+            next_job(c)
+        while (running := np.flatnonzero(job >= 0)).size:
+            self.view["chi"][:] = chi
+            if self.ws.obstacles:  # ObstacleSlots.near, one cache per column
+                stale = running[~(np.hypot(chi[running, 0] - selected_at[running, 0],
+                                           chi[running, 1] - selected_at[running, 1]) < selector.reach / 2)]
+                for c in stale:
+                    self.view["slots"][c] = selector._select(chi[c])
+                    selected_at[c] = chi[c, :2]
+            else:
+                self.view["slots"][running] = selector.empty
+            self._eval()
+            self.view["was_near"][:] = mode
+            positions[running, step[running]] = chi[running, :2]
+            # TargetFinder.seen of every column: the same distance prefilter, then Def. 1
+            dx = finder.centres[None, :, 0] - chi[running, 0, None]
+            dy = finder.centres[None, :, 1] - chi[running, 1, None]
+            near = np.sqrt(dx * dx + dy * dy) - finder.radii[None, :] <= finder.reach
+            row_of = {c: k for k, c in enumerate(running.tolist())}
+            events = running[near.any(axis=1) | (step[running] == n)]
+            for c in events:
+                seen = [int(i) for i in np.flatnonzero(near[row_of[c]])
+                        if in_c_target(chi[c, :3], self.ws.targets[i], finder.robot)]
+                if seen:
+                    results[job[c]] = Convergence(seen[0], chi[c].copy(), True)
+                    next_job(c)
+                elif step[c] == n:
+                    elapsed[c] += settling.chunk
+                    track = positions[c]
+                    moved = np.max(np.linalg.norm(track[-self.window:] - track[-1], axis=1))
+                    if moved < settling.tolerance or elapsed[c] >= settling.t_max:
+                        results[job[c]] = Convergence(-1, chi[c].copy(), bool(moved < settling.tolerance))
+                        next_job(c)
+                    else:
+                        start(c, chi[c].copy())
+                else:
+                    continue
+                running = running[running != c]
+            chi[running] = chi_next[running]
+            step[running] += 1
+        return results
 
 
 @dataclass
@@ -194,8 +313,7 @@ def estimate_chain(loop: ClosedLoop, workspace: Workspace, trapped_chi, rng: np.
     while i < len(minima.states):
         grid = milestone_pdf(loop, workspace, minima.states[i], half_width)
         row, moving = {}, 0
-        for q in grid.sample(rng, samples_per_row):
-            out = converge(loop, workspace, q, settling)
+        for out in converge_all(loop, workspace, grid.sample(rng, samples_per_row), settling):
             if out.target >= 0:
                 key = ("g", out.target)
             elif out.settled and len(minima.states) < max_minima:
