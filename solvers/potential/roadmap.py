@@ -20,6 +20,7 @@ row from closed-loop runs (one row per local minimum) and simulates the sampling
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import networkx as nx
@@ -64,6 +65,26 @@ class SamplingGrid:
         return np.column_stack([self.centres[idx] + jitter, rng.uniform(-np.pi, np.pi, n)])
 
 
+#: recent tables of :func:`sampling_grid` (a trapped robot's first table recurs in every trial of a
+#: scene) and the potentials they evaluate, keyed by their inputs with the workspace by identity
+_GRIDS: OrderedDict = OrderedDict()
+_MODELS: OrderedDict = OrderedDict()
+_CACHED = 16
+
+
+def _remember(cache: OrderedDict, key, workspace: Workspace, build):
+    """``build()``, or the value kept for ``key`` and this very ``workspace`` object (LRU)."""
+    entry = cache.get(key)
+    if entry is not None and entry[0] is workspace:
+        cache.move_to_end(key)
+        return entry[1]
+    value = build()
+    cache[key] = (workspace, value)
+    if len(cache) > _CACHED:
+        cache.popitem(last=False)
+    return value
+
+
 def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=None, resolution: float = 0.25,
                   margin: float = 0.1, params=None, temperature: float | None = None, others=None) -> SamplingGrid:
     """Tabulate ``f_q ∝ exp(-U / temperature)`` (4.29) on the free part of ``Q = centre ± half_width``.
@@ -71,8 +92,20 @@ def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=No
     The default ``temperature`` is ``params.gain``: the toolkit's potential is ``gain`` times
     the printed one, so this is exactly (4.29) applied to the printed potential. ``others``
     (K, 2) are robots standing still: ``U`` includes their barrier (4.15) and cells that
-    collide with them are not free.
+    collide with them are not free. A table is a function of its inputs only; the last few
+    are kept (the returned grid is shared: do not modify it).
     """
+    def key_of(a):
+        return None if a is None else np.asarray(a, float).tobytes()
+
+    key = (id(workspace), key_of(np.asarray(centre, float)[:2]), float(half_width), key_of(xi), key_of(active),
+           float(resolution), float(margin), params, temperature, key_of(others))
+    return _remember(_GRIDS, key, workspace, lambda: _tabulate(workspace, centre, half_width, xi, active, resolution,
+                                                              margin, params, temperature, others))
+
+
+def _tabulate(workspace: Workspace, centre, half_width: float, xi, active, resolution: float, margin: float,
+              params, temperature, others) -> SamplingGrid:
     loop_params = params or PotentialParameters()
     temperature = loop_params.gain if temperature is None else float(temperature)
     if not temperature > 0:
@@ -81,10 +114,12 @@ def sampling_grid(workspace: Workspace, centre, half_width: float, xi, active=No
     hi = np.minimum(np.asarray(centre[:2]) + half_width, [workspace.width, workspace.height])
     # only obstacles within d0 (+ robot radius) of Q enter U on Q (4.14)
     region = shapely.box(*lo, *hi).buffer(loop_params.d0 + 1.0)
-    nearby = tuple(o for o in workspace.obstacles if o.intersects(region))
-    local = Workspace(workspace.width, workspace.height, workspace.targets, nearby, workspace.values)
+    near = [l for l, o in enumerate(workspace.obstacles) if o.intersects(region)]
+    local = Workspace(workspace.width, workspace.height, workspace.targets, tuple(workspace.obstacles[l] for l in near),
+                      workspace.values)
     others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
-    model = information_potential(local, params=loop_params, n_others=len(others))
+    model = _remember(_MODELS, (id(workspace), tuple(near), loop_params, len(others)),
+                      workspace, lambda: information_potential(local, params=loop_params, n_others=len(others)))
     workspace = local
     xs = np.arange(lo[0] + resolution / 2, hi[0], resolution)
     ys = np.arange(lo[1] + resolution / 2, hi[1], resolution)
