@@ -118,6 +118,8 @@ def exact_rows(loop, ws, half_width):
 def test_gamma_estimate_and_escape_loop_agree_with_the_exact_chain(open_field, monkeypatch):
     ws, loop = open_field
     monkeypatch.setattr(escape_chain, "converge", banded_converge)
+    monkeypatch.setattr(escape_chain, "converge_all",
+                        lambda loop, ws, qs, settling: [banded_converge(loop, ws, q, settling) for q in qs])
     exact = exact_rows(loop, ws, 6.0)
     assert exact[0, 2] > 0 and exact[1, 1] == 0 and exact[1, 2] > exact[0, 1] + exact[0, 2]
     est = escape_chain.estimate_chain(loop, ws, MINIMA[0], np.random.default_rng(1), 1500, half_width=6.0)
