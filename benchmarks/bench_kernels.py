@@ -99,7 +99,60 @@ def bench_team(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
-BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team}
+def bench_goals(repeats: int) -> dict:
+    """Treasure-hunt IP team of three in the densest cell (40 targets, 17 obstacles), 20 s: goals of a
+    robot's active targets only (the reference plans every target's goal at every replan)."""
+    from sensorplan.solvers.potential.controller import closed_loop_for, simulate_team
+    from sensorplan.solvers.potential.treasure_hunt import IP_PARAMETERS, draw_scenario
+
+    reference = load_reference("potential", "reference_simulation")
+    scenario = draw_scenario(np.random.default_rng(11), 40, 17)
+    loop = closed_loop_for(scenario.workspace, n_robots=3, params=IP_PARAMETERS)
+    args = (loop, scenario.workspace, list(scenario.starts), 20.0)
+    fast_s, slow_s, fast, slow = time_pair(lambda: simulate_team(*args, assigned=scenario.assigned),
+                                           lambda: reference.simulate_team(*args, assigned=scenario.assigned),
+                                           repeats)
+    assert all(np.array_equal(a.chi, b.chi) and a.measured == b.measured for a, b in zip(fast, slow))
+    return {"kernel": "IP team, active goals", "size": "3 robots, 40 targets, 400 steps", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_cells(repeats: int) -> dict:
+    """Connectivity graph of the information cell decomposition of one treasure-hunt robot (40 targets)."""
+    from sensorplan.models.geometry import Robot, target_goal
+    from sensorplan.solvers.potential.baselines.cell_decomposition import connectivity_graph, decompose
+    from sensorplan.solvers.potential.treasure_hunt import draw_scenario
+
+    reference = load_reference("potential", "reference_baselines")
+    scenario = draw_scenario(np.random.default_rng(5), 40, 17)
+    ws, robot = scenario.workspace, Robot()
+    slices = [target_goal(ws.targets[i], robot, scenario.starts[0][:2], ws).slice for i in scenario.assigned[0]]
+    cells = sum(decompose(ws, robot, slices), [])
+    fast_s, slow_s, fast, slow = time_pair(lambda: connectivity_graph(cells),
+                                           lambda: reference.connectivity_graph(cells), repeats)
+    assert np.array_equal(fast[1], slow[1]) and list(fast[0].edges(data=True)) == list(slow[0].edges(data=True))
+    return {"kernel": "cell connectivity graph", "size": f"{len(cells)} cells", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_chain(repeats: int) -> dict:
+    """ip-roadmap's chain estimate (4.40): closed-loop runs from 200 milestones around the trap of
+    the Fig. 5.3 scene, side by side (64 columns) against one ``converge`` call each."""
+    from sensorplan.solvers.potential.escape_chain import Settling, converge_all, milestone_pdf
+    from sensorplan.studies.catalog.ip_roadmap import trapped_state
+
+    reference = load_reference("potential", "reference_baselines")
+    ws, loop, tr = trapped_state("concave")
+    qs = milestone_pdf(loop, ws, tr.chi[-1], 12.0).sample(np.random.default_rng(1), 200)
+    fast_s, slow_s, fast, slow = time_pair(lambda: converge_all(loop, ws, qs, Settling()),
+                                           lambda: reference.converge_all(loop, ws, qs, Settling()), repeats)
+    assert all(a.target == b.target and np.array_equal(a.end, b.end) for a, b in zip(fast, slow))
+    return {"kernel": "escape-chain convergence", "size": f"200 milestones, {loop.team.class_name()}",
+            "fast_s": fast_s, "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team, "goals": bench_goals,
+           "cells": bench_cells, "chain": bench_chain}
 
 
 def main(argv=None) -> None:

@@ -131,6 +131,25 @@ class Workspace:
     def _shrunk_cache(self) -> dict:
         return {}
 
+    @cached_property
+    def target_circles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centroids (M, 2) and radii (M,) of the centroid-centred circles enclosing the targets
+        (a distance prefilter: a polygon is farther than ``|x - c| - r`` from ``x``)."""
+        return enclosing_circles(self.targets)
+
+    @cached_property
+    def obstacle_circles(self) -> tuple[np.ndarray, np.ndarray]:
+        """The circles of :attr:`target_circles` for the obstacles."""
+        return enclosing_circles(self.obstacles)
+
+
+def enclosing_circles(polygons) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids (n, 2) and the radii (n,) of the centroid-centred circles enclosing ``polygons``."""
+    centres = np.array([p.centroid.coords[0] for p in polygons]).reshape(-1, 2)
+    radii = np.array([np.max(np.linalg.norm(np.asarray(p.exterior.coords) - c, axis=1))
+                      for p, c in zip(polygons, centres)])
+    return centres, radii
+
 
 def _check_shapes(field: str, shapes) -> None:
     """Every shape is a non-empty, valid (not self-intersecting) polygon of positive area."""

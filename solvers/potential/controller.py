@@ -330,15 +330,6 @@ def closed_loop_for(workspace: Workspace, n_robots: int = 1, **options) -> Close
     return closed_loop(len(workspace.targets), n_others=n_robots - 1, n_vertices=n_vertices, **options)
 
 
-def _centroid_circles(polygons) -> tuple[np.ndarray, np.ndarray]:
-    """Centroids (n, 2) and the radii (n,) of the centroid-centred circles enclosing ``polygons``
-    (a distance prefilter: a polygon is farther than ``|x - c| - r`` from ``x``)."""
-    centres = np.array([p.centroid.coords[0] for p in polygons]).reshape(-1, 2)
-    radii = np.array([np.max(np.linalg.norm(np.asarray(p.exterior.coords) - c, axis=1))
-                      for p, c in zip(polygons, centres)])
-    return centres, radii
-
-
 class ObstacleSlots:
     """Selects the obstacles that can enter the barrier (4.14) near a position (exact: beyond
     ``d0`` an obstacle contributes nothing) and packs them for :class:`ClosedLoop`.
@@ -351,7 +342,7 @@ class ObstacleSlots:
         self.obstacles = workspace.obstacles
         self.loop = loop
         self.cutoff = loop.params.d0 + loop.robot.radius + reach
-        self.centres, self.radii = _centroid_circles(self.obstacles)
+        self.centres, self.radii = workspace.obstacle_circles
         self.empty = pack_obstacles([], loop.n_slots, loop.n_vertices)
         self.reach = reach
         self._cache = (None, self.empty)
@@ -385,7 +376,7 @@ class TargetFinder:
     def __init__(self, workspace: Workspace, robot: Robot):
         self.targets = workspace.targets
         self.robot = robot
-        self.centres, self.radii = _centroid_circles(self.targets)
+        self.centres, self.radii = workspace.target_circles
         self.reach = float(np.max(np.linalg.norm(np.asarray(robot.fov), axis=1)))
 
     def seen(self, q, active) -> list[int]:
