@@ -354,11 +354,12 @@ class ObstacleSlots:
         where, packed = self._cache
         if where is not None and np.hypot(x[0] - where[0], x[1] - where[1]) < self.reach / 2:
             return packed
-        packed = self._select(x)
+        packed = self.select(x)
         self._cache = (np.array(x[:2], float), packed)
         return packed
 
-    def _select(self, x) -> np.ndarray:
+    def select(self, x) -> np.ndarray:
+        """Packed obstacles for position ``x``, selected afresh (no reuse)."""
         d = np.linalg.norm(self.centres - np.asarray(x)[:2], axis=1) - self.radii
         idx = np.flatnonzero(d <= self.cutoff)
         if len(idx) > self.loop.n_slots:

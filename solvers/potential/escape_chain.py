@@ -165,7 +165,7 @@ class _BatchedRuns:
                 stale = running[~(np.hypot(chi[running, 0] - selected_at[running, 0],
                                            chi[running, 1] - selected_at[running, 1]) < selector.reach / 2)]
                 for c in stale:
-                    self.view["slots"][c] = selector._select(chi[c])
+                    self.view["slots"][c] = selector.select(chi[c])
                     selected_at[c] = chi[c, :2]
             else:
                 self.view["slots"][running] = selector.empty
