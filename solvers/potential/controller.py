@@ -381,8 +381,16 @@ class TargetFinder:
         self.reach = float(np.max(np.linalg.norm(np.asarray(robot.fov), axis=1)))
 
     def seen(self, q, active) -> list[int]:
-        dx, dy = self.centres[:, 0] - q[0], self.centres[:, 1] - q[1]
-        near = np.sqrt(dx * dx + dy * dy) - self.radii <= self.reach  # the arithmetic of np.linalg.norm
+        return self.seen_among(q, active, self.near(np.asarray(q)[None, :2])[0])
+
+    def near(self, positions) -> np.ndarray:
+        """(n, M): which targets pass the distance prefilter from each of ``positions`` (n, 2)."""
+        dx = self.centres[None, :, 0] - positions[:, 0, None]
+        dy = self.centres[None, :, 1] - positions[:, 1, None]
+        return np.sqrt(dx * dx + dy * dy) - self.radii[None, :] <= self.reach  # the arithmetic of np.linalg.norm
+
+    def seen_among(self, q, active, near) -> list[int]:
+        """:meth:`seen` given the prefilter row ``near`` (M,) of ``q``."""
         if not near.any():
             return []
         cand = np.flatnonzero(near & (np.asarray(active) > 0.5))
@@ -525,6 +533,7 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
     measured = [{} for _ in range(R)]
     done = np.arange(R) >= moving
     chi_next, u, mode, lyap, lyap_dot, rho = team.out
+    remaining = np.sum(unclassified * mask > 0.5, axis=1)  # active targets per robot
     placed = [None] * R  # the packed obstacles last written to each robot's slots
     t = 0.0
     last = n
@@ -548,14 +557,16 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
             team.was_near[:] = mode
         replan = False
         if measure:
+            near = finder.near(chis[:, :2])
             for r in np.flatnonzero(~done):
-                for i in finder.seen(chis[r][:3], unclassified):
+                for i in finder.seen_among(chis[r][:3], unclassified, near[r]):
                     measured[r][i] = t
+                    remaining -= unclassified[i] * mask[:, i] > 0.5
                     unclassified[i] = 0.0
                     replan = True
                     if stop_when_measured:
                         done[r] = True
-                if not np.any(unclassified * mask[r] > 0.5):
+                if not remaining[r]:
                     done[r] = True
         if k == n or done.all():
             last = k

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorplan.models.errors import InputError
-from sensorplan.models.geometry import Workspace, in_c_target
+from sensorplan.models.geometry import Workspace
 from sensorplan.solvers.potential.controller import (ClosedLoop, ObstacleSlots, TargetFinder, goals_from, pack_points,
                                                       simulate)
 from sensorplan.solvers.potential.roadmap import SamplingGrid, absorbing_chain, sampling_grid
@@ -136,6 +136,7 @@ class _BatchedRuns:
         selected_at = np.full((K, 2), np.nan)  # where each column's obstacle selection was made (nan: none yet)
         chi_next, mode = self.outputs[0].reshape(K, 4), self.outputs[2].reshape(K, 1)
         finder = self.finder
+        unclassified = np.ones(len(self.ws.targets))  # a run stops at its first measurement
         queue = iter(range(len(qs)))
 
         def start(c, state, q_index=None):  # a new converge call, or its next chunk
@@ -172,15 +173,11 @@ class _BatchedRuns:
             self._eval()
             self.view["was_near"][:] = mode
             positions[running, step[running]] = chi[running, :2]
-            # TargetFinder.seen of every column: the same distance prefilter, then Def. 1
-            dx = finder.centres[None, :, 0] - chi[running, 0, None]
-            dy = finder.centres[None, :, 1] - chi[running, 1, None]
-            near = np.sqrt(dx * dx + dy * dy) - finder.radii[None, :] <= finder.reach
+            near = finder.near(chi[running, :2])  # TargetFinder.seen of every column
             row_of = {c: k for k, c in enumerate(running.tolist())}
             events = running[near.any(axis=1) | (step[running] == n)]
             for c in events:
-                seen = [int(i) for i in np.flatnonzero(near[row_of[c]])
-                        if in_c_target(chi[c, :3], self.ws.targets[i], finder.robot)]
+                seen = finder.seen_among(chi[c, :3], unclassified, near[row_of[c]])
                 if seen:
                     results[job[c]] = Convergence(seen[0], chi[c].copy(), True)
                     next_job(c)
