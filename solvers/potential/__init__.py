@@ -10,7 +10,7 @@ from .controller import (
     TargetFinder, Trajectory, goals_from, pack_dilated, pack_points, yield_clearances,
     simulate, simulate_team)
 from .escape_chain import (
-    Settling, Convergence, converge, LocalMinima, milestone_pdf, ChainEstimate,
+    Settling, Convergence, converge, converge_all, LocalMinima, milestone_pdf, ChainEstimate,
     estimate_chain, Escape, draws_until_target)
 from .reference import Comparison, compare_with_ocp
 from .roadmap import (
@@ -26,7 +26,7 @@ __all__ = [
     'alpha_dot_closed_form', 'ClosedLoop', 'closed_loop', 'team_step', 'TeamStepper',
     'closed_loop_for', 'ObstacleSlots', 'TargetFinder', 'Trajectory', 'goals_from',
     'pack_dilated', 'pack_points', 'yield_clearances', 'simulate', 'simulate_team', 'Settling',
-    'Convergence', 'converge', 'LocalMinima', 'milestone_pdf', 'ChainEstimate',
+    'Convergence', 'converge', 'converge_all', 'LocalMinima', 'milestone_pdf', 'ChainEstimate',
     'estimate_chain', 'Escape', 'draws_until_target', 'Comparison', 'compare_with_ocp',
     'is_trapped', 'SamplingGrid', 'sampling_grid', 'Roadmap', 'local_planner', 'connect',
     'build_roadmap', 'basin_of', 'absorbing_chain', 'EscapeResult', 'escape',
