@@ -212,6 +212,64 @@ def build_rockit(problem, N):
     return solve, {"nlpsol_s": time.perf_counter() - start}
 
 
+# ---------------------------------------------------------------------- the NLPs IPOPT sees
+def core_forms(problem, N):
+    """The core's NLPs for IPOPT as ``{form: (x, p, f, g, lbx, ubx, lbg, ubg, x0, p value)}``: its own transcription
+    (a free horizon as one scalar ``T``, bounds as variable bounds) and, for a free horizon, the time-scaled
+    form that fatrop gets (a state ``T_k`` per node with ``T_{k+1} = T_k``)."""
+    ocp, params = CORE[problem](N)
+    p = np.concatenate([np.ravel(value) for value in params.values()]) if params else np.zeros(0)
+    forms = {}
+    for form, time_state in (("core", False), ("core_time_state", True)):
+        if time_state and not ocp.free_time:
+            continue
+        nlp = ocp.transcribe(time_state=time_state)
+        x0 = nlp.pack(np.zeros((N + 1, ocp.nx)), np.zeros((N, ocp.nu)), 10.0 if ocp.free_time else None)
+        forms[form] = (nlp.w, nlp.p, nlp.f, nlp.g, nlp.lbw, nlp.ubw, nlp.lbg, nlp.ubg, x0, p)
+    return forms
+
+
+def opti_form(problem, N):
+    """Opti's NLP (bounds as constraints), expanded to SX like ``expand=True``."""
+    opti, _, initial = OPTI[problem](N)
+    for variable, value in initial:
+        opti.set_initial(variable, value)
+    expanded = ca.Function("opti_nlp", [opti.x], [opti.f, opti.g]).expand()
+    x = ca.SX.sym("x", opti.nx)
+    f, g = expanded(x)
+    value = lambda expr: np.ravel(opti.debug.value(expr, opti.initial()))  # noqa: E731
+    inf = np.full(opti.nx, np.inf)
+    return {"opti": (x, ca.SX(0, 1), f, g, -inf, inf, value(opti.lbg), value(opti.ubg), value(opti.x), np.zeros(0))}
+
+
+def nlp_structure(problem, N, repeats):
+    """Per NLP form: sizes and sparsity of what IPOPT sees, its iterations, the objective after the first
+    iteration, and CPU time per iteration (all, and IPOPT's own: outside function evaluations), medians of
+    ``repeats`` cold solves with the benchmark's IPOPT options."""
+    rows = []
+    for form, (x, parameters, f, g, lbx, ubx, lbg, ubg, x0, p) in {**core_forms(problem, N),
+                                                                  **opti_form(problem, N)}.items():
+        lam = ca.SX.sym("lam", g.numel())
+        hessian = ca.triu(ca.hessian(f + ca.dot(lam, g), x)[0])
+        solver = ca.nlpsol(f"form_{form}", "ipopt", {"x": x, "f": f, "g": g, "p": parameters},
+                           {"print_time": False, "record_time": True, **CORE_IPOPT})
+        cpu, own = [], []
+        for _ in range(repeats):
+            solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            iterations = int(stats["iter_count"])
+            functions = sum(v for k, v in stats.items() if k.startswith("t_proc_nlp_"))
+            cpu.append(stats["t_proc_total"] / iterations)
+            own.append((stats["t_proc_total"] - functions) / iterations)
+        equality = np.asarray(lbg) == np.asarray(ubg)
+        rows.append({"form": form, "n": x.numel(), "bounded": int(np.sum(np.isfinite(lbx) | np.isfinite(ubx))),
+                     "m_eq": int(equality.sum()), "m_ineq": int((~equality).sum()),
+                     "jac_nnz": ca.jacobian(g, x).nnz(), "hess_nnz": hessian.nnz(), "iterations": iterations,
+                     "f_after_1": float(stats["iterations"]["obj"][1]),
+                     "ms_per_iter": 1e3 * statistics.median(cpu), "own_ms_per_iter": 1e3 * statistics.median(own)})
+    return rows
+
+
 # ---------------------------------------------------------------------- measuring
 def variants(problem, N, include_rockit=True):
     builders = {"core": lambda: build_core(problem, N, "ipopt", False),
@@ -262,6 +320,9 @@ def ratios(by: dict) -> dict:
         if other in by:
             out[f"solve {core}/{other}"] = by[core]["solve_s"] / by[other]["solve_s"]
             out[f"cpu {core}/{other}"] = by[core]["solve_cpu_s"] / by[other]["solve_cpu_s"]
+    if "opti" in by:
+        per_iteration = {name: by[name]["solve_cpu_s"] / by[name]["iterations"] for name in (core, "opti")}
+        out[f"cpu per iteration {core}/opti"] = per_iteration[core] / per_iteration["opti"]
     for mode in ("", "_c"):
         out[f"solve core_fatrop{mode}/core{mode}"] = by[f"core_fatrop{mode}"]["solve_s"] / by[f"core{mode}"]["solve_s"]
     return out
@@ -272,6 +333,8 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=11)
     parser.add_argument("--cases", default="vdp:200,unicycle:50,unicycle:200", help="problem:N, comma-separated")
     parser.add_argument("--no-rockit", action="store_true", help="leave rockit out (it is an optional extra)")
+    parser.add_argument("--no-structure", action="store_true",
+                        help="leave out the table of the NLPs IPOPT sees (core, time-scaled core, Opti)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     report = {"uptime": _uptime(), "runs": []}
@@ -280,7 +343,10 @@ def main(argv=None):
         by = measure(variants(problem, int(N), not args.no_rockit), args.repeats)
         costs = [row["cost"] for row in by.values()]
         assert max(costs) - min(costs) <= 1e-6 * abs(costs[0]), f"{case}: variants disagree: {costs}"
-        report["runs"].append({"problem": problem, "N": int(N), "rows": list(by.values()), "ratios": ratios(by)})
+        run = {"problem": problem, "N": int(N), "rows": list(by.values()), "ratios": ratios(by)}
+        if not args.no_structure:
+            run["structure"] = nlp_structure(problem, int(N), args.repeats)
+        report["runs"].append(run)
     report["uptime_after"] = _uptime()
     if args.json:
         print(json.dumps(report))
@@ -296,6 +362,13 @@ def main(argv=None):
                   f"{r.get('solver_other_s', float('nan')):7.4f} {r['cost']:14.10f}")
         for key, value in run["ratios"].items():
             print(f"  {key} = {value:.3f}" if isinstance(value, float) else f"  {key}: {value}")
+        if "structure" in run:
+            print(f"  {'NLP for IPOPT':16} {'n':>5} {'bounded':>7} {'m_eq':>5} {'m_ineq':>6} {'jac_nnz':>7} "
+                  f"{'hess_nnz':>8} {'iter':>5} {'f_after_1':>9} {'ms/iter':>7} {'own ms/iter':>11}")
+            for r in run["structure"]:
+                print(f"  {r['form']:16} {r['n']:5d} {r['bounded']:7d} {r['m_eq']:5d} {r['m_ineq']:6d} "
+                      f"{r['jac_nnz']:7d} {r['hess_nnz']:8d} {r['iterations']:5d} {r['f_after_1']:9.4f} "
+                      f"{r['ms_per_iter']:7.3f} {r['own_ms_per_iter']:11.3f}")
     print("\ntargets: solve core/rockit <= 0.5, core/opti <= 0.6; core_fatrop/core <= 0.67 at N=200")
 
 
