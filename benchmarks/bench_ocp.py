@@ -32,8 +32,11 @@ algebra, line search: ``solver_wall_s - function_s``). Ratios: ``core / rockit``
 ``core / opti`` (the best core IPOPT variant against each), and
 ``core_fatrop / core`` per evaluation mode.
 
+Also, per case, the NLPs that IPOPT sees (:func:`nlp_structure`; ``--no-structure`` leaves it out), and
+with ``--goals K`` instead the compiled core against Opti on ``K`` seeded unicycle goals (:func:`goal_sweep`).
+
 Run: ``python benchmarks/bench_ocp.py [--repeats R] [--cases vdp:200,unicycle:50,unicycle:200] [--no-rockit]
-[--json]``.
+[--no-structure] [--goals K [--seed S]] [--json]``.
 """
 from __future__ import annotations
 
@@ -48,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from sensorplan.models import unicycle
+from sensorplan.models.errors import SolverError
 from sensorplan.models.integrators import rk4
 from sensorplan.ocp import OCP, FreeTime
 
@@ -75,7 +79,7 @@ def core_vdp(N):
     return ocp, {"x0": [0.0, 1.0]}
 
 
-def core_unicycle(N):
+def core_unicycle(N, goal=UNI_GOAL):
     ocp = OCP(N=N, T=FreeTime(guess=10.0, lb=1e-2, ub=1e4))
     x, u = ocp.state("x", unicycle.NX), ocp.control("u", unicycle.NU)
     ocp.set_ode(unicycle.ode_rhs(x, u), integrator="rk4", substeps=UNI_M)
@@ -83,18 +87,18 @@ def core_unicycle(N):
     ocp.set_bounds(u, [-BOUNDS.a_max, -BOUNDS.w_max], [BOUNDS.a_max, BOUNDS.w_max])
     ocp.set_bounds(x[3], -BOUNDS.v_max, BOUNDS.v_max)
     ocp.subject_to_initial(x == [*UNI_START, 0.0])
-    ocp.subject_to_final(x[:2] == UNI_GOAL[:2])
+    ocp.subject_to_final(x[:2] == goal[:2])
     ocp.subject_to_final(x[3] == 0)
-    ocp.subject_to_final(ca.sin(x[2] - UNI_GOAL[2]) == 0)
-    ocp.subject_to_final(ca.cos(x[2] - UNI_GOAL[2]) >= 0)
+    ocp.subject_to_final(ca.sin(x[2] - goal[2]) == 0)
+    ocp.subject_to_final(ca.cos(x[2] - goal[2]) >= 0)
     return ocp, {}
 
 
 CORE = {"vdp": core_vdp, "unicycle": core_unicycle}
 
 
-def build_core(problem, N, solver, compiled):
-    ocp, params = CORE[problem](N)
+def build_core(problem, N, solver, compiled, **setup):
+    ocp, params = CORE[problem](N, **setup)
     options = CORE_IPOPT if solver == "ipopt" else {}
     first = ocp.solve(params=params, solver=solver, options=options, compiled=compiled)  # builds
 
@@ -123,7 +127,7 @@ def opti_vdp(N):
     return opti, J, [(X, 0.0), (U, 0.0)]
 
 
-def opti_unicycle(N):
+def opti_unicycle(N, goal=UNI_GOAL):
     opti = ca.Opti()
     X, U, T = opti.variable(4, N + 1), opti.variable(2, N), opti.variable()
     for k in range(N):
@@ -135,18 +139,18 @@ def opti_unicycle(N):
     opti.subject_to(opti.bounded(-BOUNDS.v_max, X[3, :], BOUNDS.v_max))
     opti.subject_to(opti.bounded(1e-2, T, 1e4))
     opti.subject_to(X[:, 0] == [*UNI_START, 0.0])
-    opti.subject_to(X[:2, -1] == UNI_GOAL[:2])
+    opti.subject_to(X[:2, -1] == goal[:2])
     opti.subject_to(X[3, -1] == 0)
-    opti.subject_to(ca.sin(X[2, -1] - UNI_GOAL[2]) == 0)
-    opti.subject_to(ca.cos(X[2, -1] - UNI_GOAL[2]) >= 0)
+    opti.subject_to(ca.sin(X[2, -1] - goal[2]) == 0)
+    opti.subject_to(ca.cos(X[2, -1] - goal[2]) >= 0)
     return opti, T, [(X, 0.0), (U, 0.0), (T, 10.0)]
 
 
 OPTI = {"vdp": opti_vdp, "unicycle": opti_unicycle}
 
 
-def build_opti(problem, N):
-    opti, objective, initial = OPTI[problem](N)
+def build_opti(problem, N, **setup):
+    opti, objective, initial = OPTI[problem](N, **setup)
     opti.solver("ipopt", {"expand": True, "print_time": False}, IPOPT)
 
     def solve():
@@ -328,6 +332,49 @@ def ratios(by: dict) -> dict:
     return out
 
 
+def goal_sweep(N: int, goals: int, seed: int, repeats: int) -> dict:
+    """The compiled core (IPOPT) against Opti(expand) on ``goals`` seeded minimum-time unicycle goals.
+
+    Goals: position uniform in [-10, 10]^2 m, heading uniform in [-pi, pi), from
+    ``(0, 0, 0)`` at rest, every solve cold from the benchmark's guess. Per
+    goal the ratio of median solve CPU times; over goals its median with a
+    95 % bootstrap interval (10 000 resamples). The claim ``core_c / Opti <=
+    0.6`` is reproduced if the interval lies below 0.6, refuted if above it,
+    else inconclusive (also with fewer than 6 comparable goals: failed solves
+    and goals where the two reach different local minima are left out).
+    """
+    rng = np.random.default_rng(seed)
+    rows = []
+    for goal in rng.uniform([-10.0, -10.0, -math.pi], [10.0, 10.0, math.pi], size=(goals, 3)):
+        goal = tuple(float(g) for g in goal)
+        try:
+            by = measure({"core_c": lambda goal=goal: build_core("unicycle", N, "ipopt", True, goal=goal),
+                          "opti": lambda goal=goal: build_opti("unicycle", N, goal=goal)}, repeats)
+        except (SolverError, RuntimeError) as exc:  # a failed solve (Opti raises RuntimeError): left out
+            rows.append({"goal": goal, "failed": str(exc).strip().splitlines()[-1], "ratio": None})
+            continue
+        core, opti = by["core_c"], by["opti"]
+        if not math.isclose(core["cost"], opti["cost"], rel_tol=1e-6):  # different local minima: not comparable
+            rows.append({"goal": goal, "failed": f"different local minima {core['cost']}, {opti['cost']}",
+                         "ratio": None})
+            continue
+        rows.append({"goal": goal, "T": core["cost"], "iterations": (core["iterations"], opti["iterations"]),
+                     "cpu_s": (core["solve_cpu_s"], opti["solve_cpu_s"]),
+                     "ratio": core["solve_cpu_s"] / opti["solve_cpu_s"],
+                     "ratio_per_iteration": (core["solve_cpu_s"] / core["iterations"])
+                     / (opti["solve_cpu_s"] / opti["iterations"])})
+    ratios = np.array([r["ratio"] for r in rows if r["ratio"] is not None])
+    if ratios.size == 0:
+        return {"N": N, "seed": seed, "goals": rows, "median_ratio": math.nan, "interval": (math.nan, math.nan),
+                "verdict": "inconclusive"}
+    boot = np.median(rng.choice(ratios, size=(10_000, ratios.size)), axis=1)
+    low, high = np.quantile(boot, [0.025, 0.975])
+    verdict = "inconclusive" if ratios.size < 6 else "reproduced" if high <= 0.6 else "refuted" if low > 0.6 \
+        else "inconclusive"
+    return {"N": N, "seed": seed, "goals": rows, "median_ratio": float(np.median(ratios)),
+            "interval": (float(low), float(high)), "verdict": verdict}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=11)
@@ -335,8 +382,13 @@ def main(argv=None):
     parser.add_argument("--no-rockit", action="store_true", help="leave rockit out (it is an optional extra)")
     parser.add_argument("--no-structure", action="store_true",
                         help="leave out the table of the NLPs IPOPT sees (core, time-scaled core, Opti)")
+    parser.add_argument("--goals", type=int, default=0,
+                        help="instead: the compiled core against Opti on this many seeded unicycle goals")
+    parser.add_argument("--seed", type=int, default=11, help="seed of the goals (--goals)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.goals:
+        return print_goal_sweeps(args)
     report = {"uptime": _uptime(), "runs": []}
     for case in args.cases.split(","):
         problem, N = case.split(":")
@@ -370,6 +422,32 @@ def main(argv=None):
                       f"{r['jac_nnz']:7d} {r['hess_nnz']:8d} {r['iterations']:5d} {r['f_after_1']:9.4f} "
                       f"{r['ms_per_iter']:7.3f} {r['own_ms_per_iter']:11.3f}")
     print("\ntargets: solve core/rockit <= 0.5, core/opti <= 0.6; core_fatrop/core <= 0.67 at N=200")
+
+
+def print_goal_sweeps(args) -> None:
+    report = {"uptime": _uptime(), "sweeps": []}
+    for case in args.cases.split(","):
+        problem, N = case.split(":")
+        if problem == "unicycle":
+            report["sweeps"].append(goal_sweep(int(N), args.goals, args.seed, args.repeats))
+    report["uptime_after"] = _uptime()
+    if args.json:
+        print(json.dumps(report))
+        return
+    print(f"load before: {report['uptime']}\nload after:  {report['uptime_after']}")
+    for sweep in report["sweeps"]:
+        print(f"\nunicycle N={sweep['N']}, {len(sweep['goals'])} goals (seed {sweep['seed']}): core_c / opti solve CPU")
+        for r in sweep["goals"]:
+            goal = ", ".join(f"{g:6.2f}" for g in r["goal"])
+            if r["ratio"] is None:
+                print(f"  goal ({goal}): {r['failed']}: left out")
+                continue
+            print(f"  goal ({goal}): T {r['T']:7.3f}  iterations {r['iterations'][0]:3d} / {r['iterations'][1]:3d}  "
+                  f"cpu {r['cpu_s'][0]:.4f} / {r['cpu_s'][1]:.4f} s  ratio {r['ratio']:.3f}  "
+                  f"per iteration {r['ratio_per_iteration']:.3f}")
+        low, high = sweep["interval"]
+        print(f"  median ratio {sweep['median_ratio']:.3f}, 95% bootstrap interval [{low:.3f}, {high:.3f}]: "
+              f"claim core_c/opti <= 0.6 {sweep['verdict']}")
 
 
 def _uptime() -> str:

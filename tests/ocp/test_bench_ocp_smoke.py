@@ -21,3 +21,8 @@ def test_benchmark_runs_and_transcriptions_agree(tmp_path):
     assert max(costs) - min(costs) <= 1e-7 * costs[0]
     assert len({r["iterations"] for r in run["rows"] if "fatrop" not in r["variant"]}) == 1  # the IPOPT ones
     assert "solve core/opti" in run["ratios"] or "solve core_c/opti" in run["ratios"]
+    core, opti = (next(r for r in run["structure"] if r["form"] == form) for form in ("core", "opti"))
+    # the same variables and Hessian for IPOPT; the core's bounds are variable bounds, Opti's constraint rows
+    assert (core["n"], core["hess_nnz"], core["m_eq"]) == (opti["n"], opti["hess_nnz"], opti["m_eq"])
+    assert core["m_ineq"] == 0 and opti["m_ineq"] == core["bounded"] > 0
+    assert core["jac_nnz"] + core["bounded"] == opti["jac_nnz"]
