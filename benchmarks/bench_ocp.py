@@ -399,11 +399,20 @@ def main(argv=None):
         if not args.no_structure:
             run["structure"] = nlp_structure(problem, int(N), args.repeats)
         report["runs"].append(run)
+    _publish(report, args.json, _print_runs)
+
+
+def _publish(report: dict, as_json: bool, print_text) -> None:
+    """Print ``report`` (with the load after the run) as JSON or, through ``print_text``, as text."""
     report["uptime_after"] = _uptime()
-    if args.json:
+    if as_json:
         print(json.dumps(report))
         return
     print(f"load before: {report['uptime']}\nload after:  {report['uptime_after']}")
+    print_text(report)
+
+
+def _print_runs(report: dict) -> None:
     for run in report["runs"]:
         print(f"\n{run['problem']} N={run['N']}")
         print(f"  {'variant':14} {'build_s':>8} {'compile_s':>9} {'solve_s':>8} {'cpu_s':>8} {'iter':>5} "
@@ -430,11 +439,10 @@ def print_goal_sweeps(args) -> None:
         problem, N = case.split(":")
         if problem == "unicycle":
             report["sweeps"].append(goal_sweep(int(N), args.goals, args.seed, args.repeats))
-    report["uptime_after"] = _uptime()
-    if args.json:
-        print(json.dumps(report))
-        return
-    print(f"load before: {report['uptime']}\nload after:  {report['uptime_after']}")
+    _publish(report, args.json, _print_sweeps)
+
+
+def _print_sweeps(report: dict) -> None:
     for sweep in report["sweeps"]:
         print(f"\nunicycle N={sweep['N']}, {len(sweep['goals'])} goals (seed {sweep['seed']}): core_c / opti solve CPU")
         for r in sweep["goals"]:
