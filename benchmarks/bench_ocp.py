@@ -327,6 +327,8 @@ def ratios(by: dict) -> dict:
     if "opti" in by:
         per_iteration = {name: by[name]["solve_cpu_s"] / by[name]["iterations"] for name in (core, "opti")}
         out[f"cpu per iteration {core}/opti"] = per_iteration[core] / per_iteration["opti"]
+        out["cpu core_fatrop_c/opti (the core's default solver)"] = by["core_fatrop_c"]["solve_cpu_s"] \
+            / by["opti"]["solve_cpu_s"]
     for mode in ("", "_c"):
         out[f"solve core_fatrop{mode}/core{mode}"] = by[f"core_fatrop{mode}"]["solve_s"] / by[f"core{mode}"]["solve_s"]
     return out
