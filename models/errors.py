@@ -31,6 +31,9 @@ class InputError(SensorplanError, ValueError):
         self.message = message
         super().__init__(f"{field}: {message}")
 
+    def __reduce__(self):
+        return type(self), (self.field, self.message)
+
 
 class SolverError(SensorplanError, RuntimeError):
     """A numerical solver failed; ``status`` is the solver's own status string."""
@@ -39,7 +42,11 @@ class SolverError(SensorplanError, RuntimeError):
         self.solver = solver
         self.status = status
         text = f"{solver} failed with status {status!r}"
+        self.detail = message
         super().__init__(f"{text}: {message}" if message else text)
+
+    def __reduce__(self):
+        return type(self), (self.solver, self.status, self.detail)
 
 
 class CheckFailed(SensorplanError):
@@ -57,6 +64,9 @@ class RowsFailed(SensorplanError):
         self.result = result
         self.failures = list(failures)
         super().__init__(f"{len(self.failures)} rows failed")
+
+    def __reduce__(self):
+        return type(self), (self.result, self.failures)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -79,3 +89,6 @@ class SolverInterrupted(Interrupted):
         self.solver = solver
         self.status = status
         super().__init__(f"interrupted: {solver} stopped with status {status!r}")
+
+    def __reduce__(self):
+        return type(self), (self.solver, self.status)
