@@ -89,6 +89,7 @@ def main(argv=None) -> int:
     runs = {seed: summarize_seed(seed, args.work) for seed in SEEDS}
 
     from sensorplan.studies import report, results
+    from sensorplan.studies.boundary import finite_json
 
     stored = results.assemble(runs, SEEDS)
     per_seed = [sum(s["wall_time_s"] or 0.0 for s in runs[seed].values()) for seed in SEEDS]
@@ -108,7 +109,7 @@ def main(argv=None) -> int:
         summary = {k: v for k, v in summary.items() if k not in ("out", "failures")} | {
             "figures": figures, "failures": summary.get("failures", [])[:10]}
         (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    (STORE / "run.json").write_text(json.dumps(report.clean(meta), indent=2) + "\n")
+    (STORE / "run.json").write_text(json.dumps(finite_json(meta), indent=2) + "\n")
     results.write(ROOT / "README.md", ROOT / "docs" / "results.md", STORE)
     print(f"stored run written to {STORE.relative_to(ROOT)} in {time.time() - start:.0f} s")
     return 0

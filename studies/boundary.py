@@ -82,15 +82,16 @@ def _short(text, width: int = 40) -> str:
 
 
 def finite_json(value):
-    """``value`` with every NaN/inf float replaced by None, so the JSON printed is valid JSON."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
+    """``value`` made JSON-safe: NaN/inf -> None, numpy arrays and scalars -> Python, tuples -> lists,
+    dict keys -> str; so every JSON the toolkit writes is valid JSON."""
     if isinstance(value, dict):
-        return {k: finite_json(v) for k, v in value.items()}
+        return {str(k): finite_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [finite_json(v) for v in value]
     if hasattr(value, "tolist") and hasattr(value, "dtype"):  # numpy arrays and scalars
         return finite_json(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 

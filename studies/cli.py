@@ -178,19 +178,9 @@ def _main(argv, debug: bool) -> int:
             if len(exc.failures) > 20:
                 print(f"  ... and {len(exc.failures) - 20} more (summary.json lists them)", file=sys.stderr)
         if result is not None:
-            out.write((json.dumps(boundary.finite_json(result), default=_json_default, allow_nan=False)
+            out.write((json.dumps(boundary.finite_json(result), allow_nan=False)
                        if as_json else _format_text(result)) + "\n")
     return status
-
-
-def _json_default(value):
-    import numpy as np
-
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -277,9 +277,10 @@ def _claim_lines(claims) -> list[str]:
 
 
 def _tally(claims) -> str:
-    top = [c for c in claims if not c.get("family")]
-    counts = {v: sum(c["verdict"] == v for c in top) for v in ("reproduced", "refuted", "inconclusive")}
-    return f"{len(top)} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items())
+    from sensorplan.studies import results
+
+    counts = results.tally(claims)
+    return f"{sum(counts.values())} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items())
 
 
 def _text(summary: dict, outcome) -> str:

@@ -4,7 +4,6 @@ from __future__ import annotations
 import base64
 import html
 import json
-import math
 import platform
 import time
 from importlib import metadata
@@ -13,6 +12,8 @@ from typing import Sequence
 
 import pandas as pd
 
+from sensorplan.studies import results
+from sensorplan.studies.boundary import finite_json
 from sensorplan.studies.engine import describe_error
 from sensorplan.studies.format import number, plain
 from sensorplan.studies.store import atomic_write
@@ -47,27 +48,12 @@ def package_versions() -> dict:
     return versions
 
 
-def clean(value):
-    """JSON-safe: NaN/inf -> None, numpy scalars and arrays -> Python, tuples -> lists."""
-    if isinstance(value, dict):
-        return {str(k): clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [clean(v) for v in value]
-    if hasattr(value, "tolist") and getattr(value, "ndim", 0):
-        return clean(value.tolist())
-    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def evaluate_claims(study: Study, frame: pd.DataFrame) -> list[dict]:
     """Every claim of ``study`` over the stored rows (ok and failed), as ``summary.json`` entries.
 
     Every verdict comes from the claim protocol (:mod:`sensorplan.studies.claims`).
     """
-    return [clean(result.to_dict()) for claim in study.claims for result in claim.evaluate(frame)]
+    return [finite_json(result.to_dict()) for claim in study.claims for result in claim.evaluate(frame)]
 
 
 def make_figures(study: Study, finished: pd.DataFrame, folder: Path, only=None) -> tuple[list[str], list[str]]:
@@ -104,7 +90,7 @@ def summarize(study: Study, plan: dict, frame: pd.DataFrame, wall_time_s: float 
     claims = evaluate_claims(study, frame)
     figures, figure_errors = make_figures(study, finished, out / "figures",
                                           None if figures is True else set(figures or ())) if figures else ([], [])
-    summary = clean({
+    summary = finite_json({
         "study": study.name, "description": study.description, "version": study.version,
         "quick": plan.get("quick"), "grid": plan.get("grid"), "points": plan.get("points"),
         "replicates": plan.get("replicates"), "base_seed": plan.get("base_seed"),
@@ -215,8 +201,7 @@ half-width of the interval: the distance from the margin that this size could ju
 
 
 def _tally(claims) -> str:
-    top = [c for c in claims if not c.get("family")]
-    return ", ".join(f"{sum(c['verdict'] == v for c in top)} {v}" for v in ("reproduced", "refuted", "inconclusive"))
+    return ", ".join(f"{count} {verdict}" for verdict, count in results.tally(claims).items())
 
 
 def reproduce_report(out: Path, summaries: Sequence[dict], errors: dict, wall_time_s: float, quick: bool,

@@ -50,9 +50,19 @@ def assemble(runs: Mapping[int, Mapping[str, dict]], seeds: Sequence[int]) -> di
     return stored
 
 
+VERDICTS = ("reproduced", "refuted", "inconclusive")
+
+
+def tally(claims: Sequence[dict]) -> dict:
+    """How many of the top-level claims (families' cells left out) have each verdict."""
+    top = [c for c in claims if not c.get("family")]
+    return {verdict: sum(c["verdict"] == verdict for c in top) for verdict in VERDICTS}
+
+
 def decided(claims: Sequence[dict]) -> int:
     """How many of the (top-level) claims a run decided (reproduced or refuted)."""
-    return sum(c["verdict"] != "inconclusive" for c in claims if not c.get("family"))
+    counts = tally(claims)
+    return counts["reproduced"] + counts["refuted"]
 
 
 def load(store: Path) -> dict:
