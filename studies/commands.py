@@ -179,14 +179,15 @@ def reproduce_all(args) -> dict:
     overall = Reproduction({name: len(plan.tasks) for name, plan in plans.items()})
     try:
         _mkdir(out)
-        for name, plan in plans.items():
+        jobs = [(plan, out / name) for name, plan in plans.items()]
+        for outcome in engine.run_plans(jobs, client=client, quiet=args.quiet, overall=overall):
+            study = outcome.plan.study
             try:
-                outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet, overall=overall)
-                summary, _ = report.write_study_report(plan.study, plan.describe(), outcome.frame,
+                summary, _ = report.write_study_report(study, outcome.plan.describe(), outcome.frame,
                                                        outcome.wall_time_s, outcome.out)
                 summaries.append(summary)
-            except Exception as exc:  # noqa: BLE001 - one broken study must not hide the others
-                errors[name] = engine.describe_traceback(exc, frames=1).strip().replace('\n', ' | ')
+            except Exception as exc:  # noqa: BLE001 - one broken report must not hide the others
+                errors[study.name] = engine.describe_traceback(exc, frames=1).strip().replace('\n', ' | ')
     finally:
         engine.close(client)
     wall = time.perf_counter() - start

@@ -381,34 +381,101 @@ def run_plan(plan: Plan, out, client=None, resume: bool = True, retry_failed: bo
     overall : progress.Reproduction, optional
         The reproduction this sweep is part of (its progress lines count all studies).
     """
-    start = time.perf_counter()
-    folder = prepare_out(out, plan.study.name)
-    with Store(folder, writer=True) as store:
-        if not resume:
-            store.clear(plan.study.name)
-        run_id = store.start_run(plan.study.name, plan.describe())
-        todo = pending_tasks(plan, store.statuses(plan.study.name), resume, retry_failed)
-        progress = Progress(plan.study.name, len(todo), skipped=len(plan.tasks) - len(todo), quiet=quiet,
-                            overall=overall)
+    (outcome,) = run_plans([(plan, out)], client, resume, retry_failed, quiet, overall)
+    return outcome
+
+
+def run_plans(jobs: Sequence[tuple[Plan, object]], client=None, resume: bool = True, retry_failed: bool = False,
+              quiet: bool = False, overall=None):
+    """Run several ``(plan, out)`` sweeps in order; yield each :class:`Outcome` as its last row is stored.
+
+    Serially the sweeps run one after the other. On Dask they share one bounded window of
+    tasks: the next study's rows are submitted as soon as the current one has none left to
+    submit, so the workers never wait for a study's last, longest rows. Rows and seeds are
+    those of separate runs (:func:`run_plan`), so tables are identical.
+    """
+    sweeps = [_Sweep(plan, out, resume, retry_failed, quiet, overall) for plan, out in jobs]
+    done = 0  # outcomes are yielded in plan order
+    try:
+        for sweep, task, record in _results(sweeps, client):
+            sweep.put(task, record)
+            while done < len(sweeps) and sweeps[done].complete:
+                yield sweeps[done].finish()
+                done += 1
+        for sweep in sweeps[done:]:  # the trailing sweeps with nothing to compute
+            sweep.open()
+            yield sweep.finish()
+    except SchedulerLost as exc:
+        sweep = next((s for s in sweeps if s.store is not None), sweeps[0])
+        kept = len(sweep.store.statuses(sweep.plan.study.name)) if sweep.store is not None else 0
+        raise InputError("--scheduler", f"lost the Dask scheduler ({exc}): {kept} rows stored in {sweep.folder}; "
+                                        "rerun to resume") from None
+    finally:
+        for sweep in sweeps:
+            sweep.close()
+
+
+class _Sweep:
+    """One study's part of :func:`run_plans`: its store, pending rows and progress, opened on first use."""
+
+    def __init__(self, plan: Plan, out, resume: bool, retry_failed: bool, quiet: bool, overall):
+        self.plan, self.out = plan, out
+        self.resume, self.retry_failed, self.quiet, self.overall = resume, retry_failed, quiet, overall
+        self.store = self.progress = None
+        self.todo: list = []
+        self.stored = 0
+        self.finished = False
+
+    def open(self) -> list:
+        """Create the folder and store, start the run; returns the rows to compute."""
+        if self.store is not None:
+            return self.todo
+        self.start = time.perf_counter()
+        self.folder = prepare_out(self.out, self.plan.study.name)
+        self.store = Store(self.folder, writer=True)
+        name = self.plan.study.name
+        if not self.resume:
+            self.store.clear(name)
+        self.run_id = self.store.start_run(name, self.plan.describe())
+        self.todo = pending_tasks(self.plan, self.store.statuses(name), self.resume, self.retry_failed)
+        self.end = self.start if not self.todo else None
+        self.progress = Progress(name, len(self.todo), skipped=len(self.plan.tasks) - len(self.todo),
+                                 quiet=self.quiet, overall=self.overall)
+        return self.todo
+
+    @property
+    def complete(self) -> bool:
+        """Every pending row is stored (the sweep is opened and not yet finished)."""
+        return self.store is not None and not self.finished and self.stored == len(self.todo)
+
+    def put(self, task, record) -> None:
+        _put(self.store, task, record)
+        self.stored += 1
+        self.progress.update(record["status"] == "ok")
+        if self.stored == len(self.todo):
+            self.end = time.perf_counter()
+
+    def finish(self) -> Outcome:
+        self.progress.close()
+        wall = self.end - self.start
+        self.store.finish_run(self.run_id, wall)
         try:
-            for task, record in _results(plan.study, todo, client):
-                _put(store, task, record)
-                progress.update(record["status"] == "ok")
-        except SchedulerLost as exc:
-            kept = len(store.statuses(plan.study.name))
-            raise InputError("--scheduler", f"lost the Dask scheduler ({exc}): {kept} rows stored in {folder}; "
-                                            "rerun to resume") from None
-        finally:
-            progress.close()
-        wall = time.perf_counter() - start
-        store.finish_run(run_id, wall)
-        try:
-            frame = export_table(store, plan.study.name, plan.tasks, folder)
+            frame = export_table(self.store, self.plan.study.name, self.plan.tasks, self.folder)
         except OSError as exc:
-            raise InputError("--out", f"cannot write the tables in {folder}: {exc.strerror or exc}; the rows in "
-                                      "results.sqlite are intact: free space and rerun to export") from None
-    failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
-    return Outcome(plan, folder, len(todo), len(plan.tasks) - len(todo), failed, wall, frame)
+            raise InputError("--out", f"cannot write the tables in {self.folder}: {exc.strerror or exc}; the rows "
+                                      "in results.sqlite are intact: free space and rerun to export") from None
+        self.finished = True
+        self.close()
+        failed = int((frame["status"] == "failed").sum()) if len(frame) else 0
+        return Outcome(self.plan, self.folder, len(self.todo), len(self.plan.tasks) - len(self.todo), failed,
+                       wall, frame)
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.close()
+        if self.store is not None:
+            self.store.close()
+            self.store = None
 
 
 def stored_rows(plan: Plan, out):
@@ -480,8 +547,8 @@ def _dask_records(study_name: str, future, count: int) -> list[dict]:
     return records
 
 
-def _results(study: Study, todo: list, client):
-    """Yield ``(task, record)`` as rows finish: in order serially, as completed on Dask.
+def _results(sweeps: Sequence[_Sweep], client):
+    """Yield ``(sweep, task, record)`` as rows finish: in order serially, as completed on Dask.
 
     A serial sweep pins OpenBLAS to one thread, as Dask's nannies do for their
     workers (``OPENBLAS_NUM_THREADS=1``), so both run the same arithmetic.
@@ -490,51 +557,78 @@ def _results(study: Study, todo: list, client):
         from sensorplan.studies.blas import single_threaded_blas
 
         single_threaded_blas()
-        for task in todo:
-            yield task, execute(study.name, study.run, task.point, task.seed)
+        for sweep in sweeps:
+            study = sweep.plan.study
+            for task in sweep.open():
+                yield sweep, task, execute(study.name, study.run, task.point, task.seed)
         return
-    import cloudpickle
-    from dask.distributed import as_completed
+    yield from _DaskWindow(sweeps, client).results()
 
-    payload = cloudpickle.dumps(study.run)
-    nthreads = client.nthreads()  # one scheduler round trip
-    workers = sorted(nthreads)
-    chunks = Chunker(todo, max(1, sum(nthreads.values())), groups_of(study, todo))
-    home = {}  # group -> the worker it is kept on (its per-process caches stay warm)
-    futures: dict = {}
-    completed = as_completed()
 
-    def submit_next() -> None:
-        chunk = chunks.next()
-        if chunk is None:
-            return
-        group, tasks = chunk
+class _DaskWindow:
+    """A bounded window of chunk tasks on a Dask cluster, fed by the sweeps in order.
+
+    The scheduler never holds a huge sweep at once, and an interrupted parent leaves
+    little work behind; when a sweep has no chunk left to submit the next sweep's first
+    chunks take the free places.
+    """
+
+    def __init__(self, sweeps: Sequence[_Sweep], client):
+        nthreads = client.nthreads()  # one scheduler round trip
+        self.client, self.workers = client, sorted(nthreads)
+        self.slots = max(1, sum(nthreads.values()))
+        self.queue = list(sweeps)
+        self.chunkers: dict = {}  # sweep -> (Chunker, pickled run)
+        self.home: dict = {}  # (sweep, group) -> the worker it is kept on (its per-process caches stay warm)
+        self.futures: dict = {}
+
+    def results(self):
+        from dask.distributed import as_completed
+
+        self.completed = as_completed()
+        for _ in range(max(4, 2 * self.slots)):
+            self.submit_next()
+        try:
+            for future in self.completed:
+                sweep, tasks = self.futures.pop(future)
+                records = _dask_records(sweep.plan.study.name, future, len(tasks))
+                future.release()
+                self.chunkers[sweep][0].observe(records)
+                self.submit_next()
+                for task, record in zip(tasks, records):
+                    yield sweep, task, record
+        except (asyncio.CancelledError, OSError, TimeoutError) as exc:
+            raise SchedulerLost(describe_error(exc)) from None
+        finally:
+            for future in self.futures:
+                future.cancel()
+
+    def submit_next(self) -> None:
+        while self.queue:
+            sweep = self.queue[0]
+            if sweep not in self.chunkers:
+                import cloudpickle
+
+                todo = sweep.open()
+                self.chunkers[sweep] = (Chunker(todo, self.slots, groups_of(sweep.plan.study, todo)),
+                                        cloudpickle.dumps(sweep.plan.study.run))
+            chunker, payload = self.chunkers[sweep]
+            chunk = chunker.next()
+            if chunk is not None:
+                self.submit(sweep, payload, *chunk)
+                return
+            self.queue.pop(0)
+
+    def submit(self, sweep: _Sweep, payload: bytes, group, tasks: list) -> None:
         where = {}
-        if group is not None and workers:
-            home.setdefault(group, workers[len(home) % len(workers)])
-            where = {"workers": [home[group]], "allow_other_workers": True}
+        if group is not None and self.workers:
+            key = (id(sweep), group)
+            self.home.setdefault(key, self.workers[len(self.home) % len(self.workers)])
+            where = {"workers": [self.home[key]], "allow_other_workers": True}
         items = [(task.point, task.seed) for task in tasks]
-        future = client.submit(execute_chunk_remote, study.name, payload, items, pure=False, **where)
-        futures[future] = tasks
-        completed.add(future)
-
-    # a bounded window of chunks in flight: the scheduler never holds a huge sweep at once,
-    # and an interrupted parent leaves little work behind
-    for _ in range(max(4, 2 * chunks.slots)):
-        submit_next()
-    try:
-        for future in completed:
-            tasks = futures.pop(future)
-            records = _dask_records(study.name, future, len(tasks))
-            future.release()
-            chunks.observe(records)
-            submit_next()
-            yield from zip(tasks, records)
-    except (asyncio.CancelledError, OSError, TimeoutError) as exc:
-        raise SchedulerLost(describe_error(exc)) from None
-    finally:
-        for future in futures:
-            future.cancel()
+        future = self.client.submit(execute_chunk_remote, sweep.plan.study.name, payload, items, pure=False, **where)
+        self.futures[future] = (sweep, tasks)
+        self.completed.add(future)
 
 
 def groups_of(study: Study, todo: list) -> list:

@@ -63,3 +63,26 @@ def test_a_worker_killed_mid_sweep_loses_nothing(client, toy, tmp_path, same_tab
     serial = engine.run_plan(plan, tmp_path / "serial", quiet=True)
     assert parallel.failed == 0 and len(parallel.frame) == len(plan.tasks) == 20
     assert same_table(serial.frame, parallel.frame)
+
+
+def _run_span(folder) -> tuple[float, float]:
+    """(start, end) wall-clock seconds of the last run stored in ``folder``."""
+    import sqlite3
+
+    with sqlite3.connect(folder / "results.sqlite") as conn:
+        started, wall = conn.execute("SELECT started_at, wall_time_s FROM runs ORDER BY id DESC").fetchone()
+    return started, started + wall
+
+
+def test_a_reproduction_fills_the_workers_with_the_next_study(client, toy, tmp_path, same_table):
+    """`run_plans` on a cluster starts the next study while the last rows of the one before still run,
+    and every study gets the table of its own serial run, in plan order."""
+    slow = engine.make_plan(toy, set_items=["omega=1,2,3,5", "damping=0.1", "delay_s=0.4"])
+    fast = engine.make_plan(toy, set_items=["omega=1,2,3,5,8", "damping=0.3"])
+    jobs = [(slow, tmp_path / "slow"), (fast, tmp_path / "fast")]
+    outcomes = list(engine.run_plans(jobs, client=client, quiet=True))
+    assert [o.plan for o in outcomes] == [slow, fast]
+    for outcome, (plan, _) in zip(outcomes, jobs):
+        serial = engine.run_plan(plan, tmp_path / "serial" / str(id(plan)), quiet=True)
+        assert same_table(serial.frame, outcome.frame)
+    assert _run_span(tmp_path / "fast")[0] < _run_span(tmp_path / "slow")[1]
