@@ -179,14 +179,15 @@ def reproduce_all(args) -> dict:
     overall = Reproduction({name: len(plan.tasks) for name, plan in plans.items()})
     try:
         _mkdir(out)
-        for name, plan in plans.items():
+        jobs = [(plan, out / name) for name, plan in plans.items()]
+        for outcome in engine.run_plans(jobs, client=client, quiet=args.quiet, overall=overall):
+            study = outcome.plan.study
             try:
-                outcome = engine.run_plan(plan, out / name, client=client, quiet=args.quiet, overall=overall)
-                summary, _ = report.write_study_report(plan.study, plan.describe(), outcome.frame,
+                summary, _ = report.write_study_report(study, outcome.plan.describe(), outcome.frame,
                                                        outcome.wall_time_s, outcome.out)
                 summaries.append(summary)
-            except Exception as exc:  # noqa: BLE001 - one broken study must not hide the others
-                errors[name] = engine.describe_traceback(exc, frames=1).strip().replace('\n', ' | ')
+            except Exception as exc:  # noqa: BLE001 - one broken report must not hide the others
+                errors[study.name] = engine.describe_traceback(exc, frames=1).strip().replace('\n', ' | ')
     finally:
         engine.close(client)
     wall = time.perf_counter() - start
@@ -277,9 +278,10 @@ def _claim_lines(claims) -> list[str]:
 
 
 def _tally(claims) -> str:
-    top = [c for c in claims if not c.get("family")]
-    counts = {v: sum(c["verdict"] == v for c in top) for v in ("reproduced", "refuted", "inconclusive")}
-    return f"{len(top)} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items())
+    from sensorplan.studies import results
+
+    counts = results.tally(claims)
+    return f"{sum(counts.values())} claims: " + ", ".join(f"{k} {v}" for k, v in counts.items())
 
 
 def _text(summary: dict, outcome) -> str:
