@@ -71,3 +71,14 @@ def test_batched_convergence_is_one_converge_per_milestone(scene, reference_base
     for a, b in zip(fast, slow, strict=True):
         assert (a.target, a.settled) == (b.target, b.settled)
         np.testing.assert_array_equal(a.end, b.end)
+
+
+def test_vectorised_segment_test_is_the_one_by_one_test():
+    scenario = draw_scenario(np.random.default_rng(6), 27, 24)
+    free = ird.FreeSpace(scenario.workspace, Robot())
+    rng = np.random.default_rng(0)
+    starts = rng.uniform(0, 60, (300, 2))
+    ends = starts + rng.normal(0, 6, (300, 2))
+    expected = [free.segment_free(a, b) for a, b in zip(starts, ends)]
+    assert 0 < sum(expected) < len(expected)
+    assert free.segments_free(starts, ends).tolist() == expected

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
+import shapely
 from shapely import LineString, Point
 from shapely.strtree import STRtree
 
@@ -64,6 +65,16 @@ class FreeSpace:
         swept = LineString([a, b]).buffer(self.r, quad_segs=8)
         return not any(self.ws.obstacles[i].intersects(swept) for i in self.tree.query(swept))
 
+    def segments_free(self, starts, ends) -> np.ndarray:
+        """:meth:`segment_free` of the segments ``starts[k] -> ends[k]`` ((n, 2) each), vectorised."""
+        n = len(starts)
+        if self.tree is None:
+            return np.ones(n, bool)
+        swept = shapely.buffer(shapely.linestrings(np.stack([starts, ends], axis=1)), self.r, quad_segs=8)
+        segment, obstacle = self.tree.query(swept)
+        hit = shapely.intersects(self.ws.obstacle_array[obstacle], swept[segment])
+        return ~np.bincount(segment[hit], minlength=n).astype(bool)
+
 
 def hybrid_samples(workspace: Workspace, free: FreeSpace, rng: np.random.Generator, p: IRDParameters,
                    reach: float = 2.0) -> np.ndarray:
@@ -101,11 +112,12 @@ def build_prm(workspace: Workspace, rng: np.random.Generator, p: IRDParameters =
     G = nx.Graph()
     for i, q in enumerate(pts):
         G.add_node(i, pos=q)
-    for i, q in enumerate(pts):
-        d = np.linalg.norm(pts - q, axis=1)
-        for j in np.argsort(d)[1:p.k + 1]:
-            if not G.has_edge(i, j) and free.segment_free(q, pts[j]):
-                G.add_edge(i, int(j), length=float(d[j]))  # (4.2)
+    neighbours = [(i, np.linalg.norm(pts - q, axis=1)) for i, q in enumerate(pts)]
+    pairs = [(i, int(j)) for i, d in neighbours for j in np.argsort(d)[1:p.k + 1]]
+    clear = free.segments_free(pts[[i for i, _ in pairs]], pts[[j for _, j in pairs]]) if pairs else []
+    for (i, j), ok in zip(pairs, clear):
+        if ok and not G.has_edge(i, j):
+            G.add_edge(i, j, length=float(neighbours[i][1][j]))  # (4.2)
     return G, pts
 
 
