@@ -14,15 +14,18 @@ active for one contiguous run of left edges and adds its weight to one
 contiguous run of bottom edges, so the sweep is ``O(n log n)``.
 
 The segment tree is written by hand: no maintained library (numpy, scipy,
-sortedcontainers, ...) offers a range-add / range-max tree.
+sortedcontainers, ...) offers a range-add / range-max tree.  The sweep is
+compiled with numba (cached on disk): the same floating-point operations in
+the same order as the pure-Python sweep it replaced, which the tests keep as
+the reference, so the chosen corner is the same bit for bit.
 """
 from __future__ import annotations
 
-from array import array
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.validation import as_array
@@ -36,33 +39,81 @@ __all__ = [
 ]
 
 
-class _MaxAddTree:
-    """Range add, global max (with its position) over ``m`` slots, all zero at start.
+@njit(cache=True)
+def _sweep(n_left, m, starts, order_in, ends, order_out, first_bottom, end_bottom, w):
+    """The sweep over left edges with a range-add / global-max tree over the ``m`` bottom edges.
 
     Iterative bottom-up tree: ``top[p]`` is the max over ``p``'s subtree of
     the adds applied at or below ``p``; ``pending[p]`` is the add applied to
-    the whole subtree at ``p``. The range add itself is written inline in the
-    sweep's hot loop. Hand-written (see module docstring).
+    the whole subtree at ``p``.  Over left edges ``0 .. n_left - 1``, point
+    ``order_in[i]`` enters at left edge ``starts[i]`` and ``order_out[i]``
+    leaves at ``ends[i]`` (both sorted); each adds ``w`` to the bottom edges
+    ``first_bottom .. end_bottom - 1``.
+    Returns the first left edge reaching the best tree maximum and the first
+    bottom edge holding it.  Hand-written (see module docstring) and
+    compiled: the same float operations in the same order as the pure-Python
+    tree it replaced, so the same ties are broken the same way.
     """
+    size = 1
+    while size < m:
+        size *= 2
+    top = np.zeros(2 * size)
+    pending = np.zeros(size)
+    for leaf in range(size + m, 2 * size):
+        top[leaf] = -np.inf
+    for p in range(size - 1, 0, -1):
+        a, b = top[2 * p], top[2 * p + 1]
+        top[p] = b if b > a else a
+    best, best_a, best_b = -np.inf, 0, 0
+    i_in = i_out = 0
+    n = w.size
+    for a in range(n_left):
+        while i_out < n and ends[i_out] <= a:
+            p = order_out[i_out]
+            _range_add(top, pending, size, first_bottom[p], end_bottom[p], -w[p])
+            i_out += 1
+        while i_in < n and starts[i_in] <= a:
+            p = order_in[i_in]
+            _range_add(top, pending, size, first_bottom[p], end_bottom[p], w[p])
+            i_in += 1
+        if top[1] > best:
+            p = 1
+            while p < size:
+                p = 2 * p if top[2 * p] >= top[2 * p + 1] else 2 * p + 1
+            best, best_a, best_b = top[1], a, p - size
+    return best_a, best_b
 
-    def __init__(self, m: int):
-        size = 1
-        while size < m:
-            size *= 2
-        self.size = size
-        self.top = array("d", bytes(16 * size))
-        self.pending = array("d", bytes(8 * size))
-        for leaf in range(size + m, 2 * size):
-            self.top[leaf] = -np.inf
-        for p in range(size - 1, 0, -1):
-            self.top[p] = max(self.top[2 * p], self.top[2 * p + 1])
 
-    def argmax(self) -> int:
-        """The first slot holding the maximum."""
-        top, p = self.top, 1
-        while p < self.size:
-            p = 2 * p if top[2 * p] >= top[2 * p + 1] else 2 * p + 1
-        return p - self.size
+@njit(cache=True)
+def _range_add(top, pending, size, lo, hi, value):
+    """Add ``value`` to slots ``lo .. hi-1`` and restore the maxima on the two boundary paths."""
+    lo += size
+    hi += size
+    left, right = lo >> 1, (hi - 1) >> 1
+    while lo < hi:
+        if lo & 1:
+            top[lo] += value
+            if lo < size:
+                pending[lo] += value
+            lo += 1
+        if hi & 1:
+            hi -= 1
+            top[hi] += value
+            if hi < size:
+                pending[hi] += value
+        lo >>= 1
+        hi >>= 1
+    while left != right:
+        a, b = top[2 * left], top[2 * left + 1]
+        top[left] = (a if a > b else b) + pending[left]
+        a, b = top[2 * right], top[2 * right + 1]
+        top[right] = (a if a > b else b) + pending[right]
+        left >>= 1
+        right >>= 1
+    while left:
+        a, b = top[2 * left], top[2 * left + 1]
+        top[left] = (a if a > b else b) + pending[left]
+        left >>= 1
 
 
 def _check(points, weights, lx, ly):
@@ -122,63 +173,12 @@ def max_weight_rectangle(points, weights, lx: float, ly: float) -> tuple[float, 
     px, py = pts[:, 0], pts[:, 1]
     first_left = np.searchsorted(xs + lx, px, side="left")
     end_left = np.searchsorted(xs, px, side="right")
-    first_bottom = np.searchsorted(ys + ly, py, side="left").tolist()
-    end_bottom = np.searchsorted(ys, py, side="right").tolist()
-
+    first_bottom = np.searchsorted(ys + ly, py, side="left")
+    end_bottom = np.searchsorted(ys, py, side="right")
     order_in = np.argsort(first_left, kind="stable")
     order_out = np.argsort(end_left, kind="stable")
-    starts = first_left[order_in].tolist()
-    ends = end_left[order_out].tolist()
-    order_in = order_in.tolist()
-    order_out = order_out.tolist()
-    wl = w.tolist()
-
-    tree = _MaxAddTree(len(ys))
-    top, pending, size = tree.top, tree.pending, tree.size
-
-    def add(lo, hi, value):  # the tree's range add of slots lo..hi-1, inlined in the sweep's hot loop
-        lo += size
-        hi += size
-        left, right = lo >> 1, (hi - 1) >> 1
-        while lo < hi:
-            if lo & 1:
-                top[lo] += value
-                if lo < size:
-                    pending[lo] += value
-                lo += 1
-            if hi & 1:
-                hi -= 1
-                top[hi] += value
-                if hi < size:
-                    pending[hi] += value
-            lo >>= 1
-            hi >>= 1
-        while left != right:
-            a, b = top[2 * left], top[2 * left + 1]
-            top[left] = (a if a > b else b) + pending[left]
-            a, b = top[2 * right], top[2 * right + 1]
-            top[right] = (a if a > b else b) + pending[right]
-            left >>= 1
-            right >>= 1
-        while left:
-            a, b = top[2 * left], top[2 * left + 1]
-            top[left] = (a if a > b else b) + pending[left]
-            left >>= 1
-
-    best, best_a, best_b = -np.inf, 0, 0
-    i_in = i_out = 0
-    n = len(wl)
-    for a in range(len(xs)):
-        while i_out < n and ends[i_out] <= a:
-            p = order_out[i_out]
-            add(first_bottom[p], end_bottom[p], -wl[p])
-            i_out += 1
-        while i_in < n and starts[i_in] <= a:
-            p = order_in[i_in]
-            add(first_bottom[p], end_bottom[p], wl[p])
-            i_in += 1
-        if top[1] > best:
-            best, best_a, best_b = top[1], a, tree.argmax()
+    best_a, best_b = _sweep(len(xs), len(ys), first_left[order_in], order_in, end_left[order_out], order_out,
+                            first_bottom, end_bottom, w)
     x, y = float(xs[best_a]), float(ys[best_b])
     # Report the weight summed directly, free of the tree's add/subtract round-off.
     return x, y, rectangle_weight(pts, w, x, y, lx, ly)

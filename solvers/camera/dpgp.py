@@ -16,6 +16,7 @@ measurement afterwards).
 """
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass, field
 from math import lgamma
 from typing import Sequence
@@ -296,31 +297,51 @@ def sample_assignments(data: GibbsData, rng, s: GibbsSettings, cluster_type=_Clu
     ``cluster_type`` builds and updates the per-field state (``single``,
     ``log_predictives``, ``joined``, ``without``); the tests pass a
     refactoring reference with the same interface.
+
+    Each draw is ``rng.choice(K + 1, p=p)`` unrolled (one ``rng.random()``
+    against the normalised cumulative ``p``, the same arithmetic, so the
+    same stream and the same choices).  The partition carries a version
+    bumped by every change: an item moved again before anything changed
+    reuses its cumulative probabilities, and a kept sample equal to the
+    last scored one reuses its score.  After burn-in most sweeps change
+    little, so most moves cost one uniform draw.
     """
     n_items = len(data.slices)
     log_new = [data.log_prior_marginal(j) for j in range(n_items)]
     clusters: list = []
     label = np.full(n_items, -1)
+    version = 0  # bumped whenever a cluster changes
+    cumulative: dict[int, tuple[int, list]] = {}  # item -> (version, normalised cumulative CRP probabilities)
 
-    def choose(j: int, candidates: list, sizes: list) -> int:
+    def cumulative_of(j: int, candidates: list, sizes: list) -> list:
         logp = np.append(np.log(sizes) + cluster_type.log_predictives(candidates, j), np.log(s.alpha) + log_new[j])
         prob = np.exp(logp - logp.max())
-        return int(rng.choice(len(prob), p=prob / prob.sum()))
+        cdf = np.cumsum(prob / prob.sum())
+        cdf /= cdf[-1]
+        return cdf.tolist()
 
     def add(j: int, k: int) -> None:
+        nonlocal version
         if k == len(clusters):
             clusters.append(cluster_type.single(j, data))
         else:
             clusters[k] = clusters[k].joined(j)
         label[j] = k
+        version += 1
 
     def move(j: int) -> None:
         """One Gibbs update of item ``j``: the CRP over the other items' fields; leaves unchanged if it stays."""
         old = label[j]
         alone = len(clusters[old].members) == 1
-        candidates = [c for k, c in enumerate(clusters) if not (alone and k == old)]
-        sizes = [len(c.members) - (c is clusters[old]) for c in candidates]
-        k = choose(j, candidates, sizes)
+        cached = cumulative.get(j)
+        if cached is not None and cached[0] == version:
+            cdf = cached[1]
+        else:
+            candidates = [c for k, c in enumerate(clusters) if not (alone and k == old)]
+            sizes = [len(c.members) - (c is clusters[old]) for c in candidates]
+            cdf = cumulative_of(j, candidates, sizes)
+            cumulative[j] = (version, cdf)
+        k = bisect_right(cdf, rng.random())
         if k == old and not alone:
             return
         if alone:
@@ -332,13 +353,14 @@ def sample_assignments(data: GibbsData, rng, s: GibbsSettings, cluster_type=_Clu
 
     for j in rng.permutation(n_items):  # sequential CRP initialisation
         j = int(j)
-        add(j, choose(j, clusters, [len(c.members) for c in clusters]))
-    best, best_lp = None, -np.inf
+        add(j, bisect_right(cumulative_of(j, clusters, [len(c.members) for c in clusters]), rng.random()))
+    best, best_lp, scored = None, -np.inf, -1
     total = s.burn_in + s.samples * s.thinning
     for sweep in range(1, total + 1):
-        for j in rng.permutation(n_items):
-            move(int(j))
-        if sweep > s.burn_in and (sweep - s.burn_in) % s.thinning == 0:
+        for j in rng.permutation(n_items).tolist():
+            move(j)
+        if sweep > s.burn_in and (sweep - s.burn_in) % s.thinning == 0 and version != scored:
+            scored = version
             lp = data.log_posterior([c.members for c in clusters], s.alpha)
             if lp > best_lp:
                 best, best_lp = [list(c.members) for c in clusters], lp
