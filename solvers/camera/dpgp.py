@@ -331,6 +331,7 @@ def sample_assignments(data: GibbsData, rng, s: GibbsSettings, cluster_type=_Clu
 
     def move(j: int) -> None:
         """One Gibbs update of item ``j``: the CRP over the other items' fields; leaves unchanged if it stays."""
+        nonlocal version
         old = label[j]
         alone = len(clusters[old].members) == 1
         cached = cumulative.get(j)
@@ -345,8 +346,13 @@ def sample_assignments(data: GibbsData, rng, s: GibbsSettings, cluster_type=_Clu
         if k == old and not alone:
             return
         if alone:
-            clusters.pop(old)
+            single = clusters.pop(old)
             label[label > old] -= 1
+            if k == len(clusters):  # a new field of its own again: the same state, now listed last
+                clusters.append(single)
+                label[j] = k
+                version += 1
+                return
         else:
             clusters[old] = clusters[old].without(j)
         add(j, k)
