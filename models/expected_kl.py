@@ -39,7 +39,8 @@ from scipy.linalg import solve_triangular
 from sensorplan.models.errors import InputError
 from sensorplan.models.gp import GaussianProcess, se_kernel
 
-__all__ = ["KLPrecomputation", "precompute", "expected_kl", "expected_kl_naive", "MEASUREMENT_MODELS"]
+__all__ = ["KLPrecomputation", "precompute", "expected_kl", "expected_kl_levels", "expected_kl_naive",
+           "MEASUREMENT_MODELS"]
 
 MEASUREMENT_MODELS = ("predictive", "print")
 
@@ -93,20 +94,54 @@ def _h_from_rho(rho, q, noise_var, measurement):
     raise InputError("measurement", f"expected one of {MEASUREMENT_MODELS}, got {measurement!r}")
 
 
-def _h_at(pre: KLPrecomputation, y: np.ndarray, noise_var: float, measurement: str) -> np.ndarray:
-    """(4.54) with ``R``, ``Q`` at the positions ``y`` (m, 2): O(n^2 + nL + L^2) each."""
+def _rho_at(pre: KLPrecomputation, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``rho = R^T Sigma_1^{-1} R`` (4.57) and the latent variance ``Sigma_j(y)`` at the positions ``y`` (m, 2).
+
+    O(n^2 + nL + L^2) per position; the noise of the measurement enters only
+    through ``Q = Sigma_j(y) + sigma_v^2`` (4.58), so one call serves every zoom level.
+    """
     gp = pre.gp
     k_xy = se_kernel(pre.interest, y, gp.length_scale)  # (L, m)
     if gp.n:
         v = gp.whitened_cross(y)  # new Cholesky row of A(k+1): one triangular solve, O(n^2)
         r = k_xy - pre.whitened_interest.T @ v  # (4.57)
-        q = 1.0 - np.sum(v**2, axis=0) + noise_var  # (4.58), = squared new diagonal entry
+        latent = 1.0 - np.sum(v**2, axis=0)  # Q - sigma_v^2 (4.58), Q = squared new diagonal entry
     else:
-        r, q = k_xy, np.full(y.shape[0], 1.0 + noise_var)
+        r, latent = k_xy, np.ones(y.shape[0])
     u = solve_triangular(pre.sigma1_chol, r, lower=True)
-    rho = np.sum(u**2, axis=0)
+    return np.sum(u**2, axis=0), latent
+
+
+def _h_at(pre: KLPrecomputation, y: np.ndarray, noise_var: float, measurement: str) -> np.ndarray:
+    """(4.54) with ``R``, ``Q`` at the positions ``y`` (m, 2)."""
+    rho, latent = _rho_at(pre, y)
     # Two independent outputs: twice the per-output 1/2 [...] of (4.54).
-    return _h_from_rho(rho, q, noise_var, measurement)
+    return _h_from_rho(rho, latent + noise_var, noise_var, measurement)
+
+
+def expected_kl_levels(pre: KLPrecomputation, positions, noise_vars, measurement: str = "predictive") -> np.ndarray:
+    """:func:`expected_kl` with ``Sigma_x = 0`` at several measurement noises (zoom levels) at once.
+
+    Parameters
+    ----------
+    pre : KLPrecomputation
+    positions : array_like, shape (m, 2)
+        Particle positions [m].
+    noise_vars : sequence of float, length Z
+        ``sigma_v^2(l)`` of each zoom level [m^2/s^2], each > 0.
+    measurement : {"predictive", "print"}
+
+    Returns
+    -------
+    ndarray, shape (Z, m)
+        Row ``l`` equals ``expected_kl(pre, positions, noise_vars[l])`` bit for bit; ``R`` and
+        ``rho`` (4.57) are computed once for all levels.
+    """
+    x = np.asarray(positions, dtype=float).reshape(-1, 2)
+    if not all(nv > 0 for nv in noise_vars):
+        raise InputError("noise_vars", "must all be positive")
+    rho, latent = _rho_at(pre, x)
+    return np.stack([_h_from_rho(rho, latent + nv, nv, measurement) for nv in noise_vars])
 
 
 def expected_kl(

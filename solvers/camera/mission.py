@@ -113,6 +113,7 @@ class _Target:
     step: int  # index into traj of the current position
     particles: ParticleSet
     measurements: list = field(default_factory=list)
+    association: tuple = (None, None)  # ((model version, measurements count), w_ji (3.34)) last computed
 
     @property
     def position(self):
@@ -146,15 +147,21 @@ class _Learner:
 
     def __init__(self, tracks: list[TrackData], settings: MissionSettings, rng):
         self.tracks, self.settings, self.rng = list(tracks), settings, rng
+        self.version = 0
         self.refit()
 
     def refit(self) -> None:
         self.model = fit_dpgp(self.tracks, self.rng, self.settings.gibbs)
         self.fields = self.model.fields_with_base()
         self.pres = [precompute(gp, INTEREST_POINTS) for gp in self.fields]
+        self.version += 1
 
     def weights(self, target: _Target) -> np.ndarray:
-        return association_probabilities(self.model, target.track())
+        """``w_ji`` (3.34) of the target's measurements, recomputed only after a new measurement or model."""
+        key = (self.version, len(target.measurements))
+        if target.association[0] != key:
+            target.association = (key, association_probabilities(self.model, target.track()))
+        return target.association[1]
 
 
 def run_mission(strategy: str, prior: str, seed: int, settings: MissionSettings = MissionSettings()) -> dict:

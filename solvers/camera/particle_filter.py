@@ -12,7 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from sensorplan.models.errors import InputError
-from sensorplan.models.expected_kl import KLPrecomputation, expected_kl
+from sensorplan.models.expected_kl import KLPrecomputation, expected_kl, expected_kl_levels
 from sensorplan.models.gp import GaussianProcess
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "update_seen",
     "in_rectangle",
     "particle_information",
+    "particle_information_levels",
     "mc_expected_kl",
 ]
 
@@ -153,6 +154,15 @@ def update_seen(ps: ParticleSet, y, position_var: float, field_probabilities=Non
 def particle_information(ps: ParticleSet, pres: Sequence[KLPrecomputation], noise_var: float, position_var: float = 0.0) -> np.ndarray:
     """Weights (4.86) ``omega_jis h_i[chi_jis]`` of every particle, shape (N, S)."""
     h = np.stack([expected_kl(pre, ps.positions[i], noise_var, position_var) for i, pre in enumerate(pres)])
+    return ps.weights * h
+
+
+def particle_information_levels(ps: ParticleSet, pres: Sequence[KLPrecomputation], noise_vars) -> np.ndarray:
+    """:func:`particle_information` (``Sigma_x = 0``) at every zoom level's ``sigma_v^2``, shape (Z, N, S).
+
+    Slice ``l`` equals ``particle_information(ps, pres, noise_vars[l])`` bit for bit.
+    """
+    h = np.stack([expected_kl_levels(pre, ps.positions[i], noise_vars) for i, pre in enumerate(pres)], axis=1)
     return ps.weights * h
 
 

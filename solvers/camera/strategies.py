@@ -15,7 +15,7 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.expected_kl import KLPrecomputation
 from sensorplan.models.velocity_fields import WORKSPACE, ZoomLevel
 from sensorplan.solvers.camera.coverage import best_zoom_rectangle
-from sensorplan.solvers.camera.particle_filter import ParticleSet, particle_information
+from sensorplan.solvers.camera.particle_filter import ParticleSet, particle_information_levels
 
 __all__ = ["FovChoice", "plan_ekl", "plan_mi", "plan_heuristic", "plan_random", "STRATEGIES"]
 
@@ -48,10 +48,10 @@ def _search(points, weights_per_level, zooms: Sequence[ZoomLevel], fallback) -> 
 
 def plan_ekl(sets: Sequence[ParticleSet], pres: Sequence[KLPrecomputation], zooms: Sequence[ZoomLevel], fallback) -> FovChoice:
     """Maximise the Monte Carlo DP-GP expected KL (4.61) over FOV position and zoom (4.85)-(4.86)."""
-    weights = [
-        np.concatenate([particle_information(ps, pres, z.sigma_v**2).ravel() for ps in sets]) if sets else np.zeros(0)
-        for z in zooms
-    ]
+    if not sets:
+        return fallback
+    per_set = [particle_information_levels(ps, pres, [z.sigma_v**2 for z in zooms]) for ps in sets]
+    weights = [np.concatenate([info[level].ravel() for info in per_set]) for level in range(len(zooms))]
     return _search(_points(sets), weights, zooms, fallback)
 
 
