@@ -99,7 +99,59 @@ def bench_team(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
-BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team}
+def _mission_clouds(rng, cases: int):
+    """Particle clouds like a camera-intruder step: 4 targets x 6 fields x 50 particles, weights equal per field."""
+    out = []
+    for _ in range(cases):
+        centres = rng.uniform(2, 18, (4, 1, 1, 2))
+        points = (centres + rng.normal(0, 1.5, (4, 6, 50, 2))).reshape(-1, 2)
+        weights = np.repeat(rng.dirichlet(np.ones(24)) / 50, 50) * rng.uniform(0.5, 1.5, points.shape[0])
+        out.append((points, weights))
+    return out
+
+
+def bench_rectangle(repeats: int) -> dict:
+    """Max-weight rectangle (4.85)-(4.86) over 200 mission-like particle sets (1200 points each), both FOV sizes."""
+    from sensorplan.solvers.camera.coverage import max_weight_rectangle
+
+    reference = load_reference("camera", "reference_coverage")
+    clouds = _mission_clouds(np.random.default_rng(11), 100)
+    sizes = ((4.0, 4.0), (8.0, 8.0))
+    max_weight_rectangle(*clouds[0], *sizes[0])  # compile (or load the cached compiled sweep) outside the timing
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: [max_weight_rectangle(p, w, *fov) for p, w in clouds for fov in sizes],
+        lambda: [reference.max_weight_rectangle_python(p, w, *fov) for p, w in clouds for fov in sizes], repeats)
+    assert fast == slow, "the compiled sweep chose another corner than the Python sweep"
+    return {"kernel": "max-weight rectangle", "size": f"{len(fast)} searches, 1200 points", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_ekl_levels(repeats: int) -> dict:
+    """EKL weights (4.86) of 4 targets at both zoom levels: one rho (4.57) pass vs one pass per level."""
+    from sensorplan.models.velocity_fields import ZOOM_LEVELS
+    from sensorplan.solvers.camera.dpgp import GibbsSettings, fit_dpgp
+    from sensorplan.solvers.camera.mission import INTEREST_POINTS, prior_tracks
+    from sensorplan.models.expected_kl import precompute
+    from sensorplan.solvers.camera.particle_filter import (ParticleSet, particle_information,
+                                                           particle_information_levels)
+
+    rng = np.random.default_rng(5)
+    model = fit_dpgp(prior_tracks("IIP", rng), rng, GibbsSettings(burn_in=20, samples=4, thinning=2))
+    pres = [precompute(gp, INTEREST_POINTS) for gp in model.fields_with_base()]
+    n_fields = len(pres)
+    sets = [ParticleSet(rng.uniform(0, 20, (n_fields, 50, 2)), np.full((n_fields, 50), 1.0 / (50 * n_fields)))
+            for _ in range(40)]
+    noise = [z.sigma_v**2 for z in ZOOM_LEVELS]
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: [particle_information_levels(ps, pres, noise) for ps in sets],
+        lambda: [np.stack([particle_information(ps, pres, nv) for nv in noise]) for ps in sets], repeats)
+    assert all(np.array_equal(a, b) for a, b in zip(fast, slow))
+    return {"kernel": "EKL weights, all zooms", "size": f"{len(sets)} targets x {n_fields} fields x 50, 2 zooms",
+            "fast_s": fast_s, "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp, "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
+           "simulate": bench_simulate, "team": bench_team}
 
 
 def main(argv=None) -> None:
