@@ -103,6 +103,28 @@ class GibbsData:
         self.kernel = se_kernel(positions, positions, length_scale)
         self.velocities = np.vstack([item.velocities for item in items])
         self.noise_var = np.concatenate([item.noise_var for item in items])
+        self._pad_items()
+
+    def _pad_items(self) -> None:
+        """Every item's rows padded to the longest item, for densities of all items in one batch.
+
+        ``padded_rows`` (I, M) indexes the rows (0 where ``padded_mask`` is
+        False); ``padded_prior`` (I, M, M) is :meth:`prior_block` padded with
+        the identity and ``padded_velocities`` (I, M, 2) pads with zeros, so a
+        padded Gaussian has the item's density (unit diagonal, zero residual).
+        """
+        sizes = np.array([r.size for r in self.rows])
+        width = int(sizes.max())
+        self.sizes = sizes
+        self.padded_mask = np.arange(width)[None, :] < sizes[:, None]
+        self.padded_rows = np.zeros((sizes.size, width), int)
+        self.padded_rows[self.padded_mask] = np.concatenate(self.rows)
+        self.padded_prior = np.tile(np.eye(width), (sizes.size, 1, 1))
+        self.padded_velocities = np.zeros((sizes.size, width, 2))
+        for j, r in enumerate(self.slices):
+            m = self.rows[j].size
+            self.padded_prior[j, :m, :m] = self.prior_block(j)
+            self.padded_velocities[j, :m] = self.velocities[r]
 
     def log_posterior(self, groups: Sequence[Sequence[int]], alpha: float) -> float:
         """``log p(assignments, V | P)`` of a partition, a function of the partition alone.
@@ -132,25 +154,26 @@ class GibbsData:
 
 
 class _Cluster:
-    """One field's members with the Cholesky factor of their stacked data (mutable sampler state).
+    """One field's members with the Cholesky factor of their stacked data (immutable sampler state).
 
     ``chol`` is the lower factor ``L`` of ``K(P, P) + diag(sigma^2)`` of the
     members' rows (in joining order), ``proj = L^{-1} K(P, P_all)`` the
     whitened kernel against every item's rows and ``white_v = L^{-1} V``.
     With them a non-member's predictive (the GP conditional) is a slice and
-    two small products, and a member's leave-one-out predictive follows from
-    ``L^{-1}`` of its own columns, so the usual Gibbs move (an item staying in
-    its field) changes nothing.  A joining item borders the factor with its
-    predictive factor (one step of the bordered Cholesky algorithm); a
-    leaving item's rows are cut out and the trailing block is refactored
-    from the data (``A33 - L31 L31^T``), both in the numerically stable form.
+    two small products, and a member's leave-one-out predictive is the
+    inverse of its block of ``A^{-1} = L^{-T} L^{-1}``.  A joining item
+    borders the factor with its predictive factor (one step of the bordered
+    Cholesky algorithm); a leaving item's rows are cut out and the trailing
+    block is refactored from the data (``A33 - L31 L31^T``), both in the
+    numerically stable form.  Updates return new clusters, so the densities
+    of all items under one state are computed once, in one batch, when first
+    asked for.
     """
 
     def __init__(self, members: list[int], data: GibbsData, idx, chol, proj, white_v):
         self.members, self.data, self.idx = members, data, idx
         self.chol, self.proj, self.white_v = chol, proj, white_v
-        self._predictive = None  # (j, mean, cov, cross) of the last non-member predictive
-        self._log_predictive: dict[int, float] = {}  # item -> log predictive density (the state is immutable)
+        self._log_predictive = None  # (I,) log p(V_j | P_j, E_k less j) of every item j
 
     @classmethod
     def single(cls, j: int, data: GibbsData) -> "_Cluster":
@@ -165,47 +188,54 @@ class _Cluster:
         a = sum(self.data.rows[m].size for m in self.members[:position])
         return a, a + self.data.rows[j].size
 
-    def predictive(self, j: int) -> tuple[np.ndarray, np.ndarray]:
-        """Mean (m, 2) and covariance (m, m) of item ``j``'s velocities given the members other than ``j``."""
+    def predictive(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mean (m, 2), covariance (m, m) and whitened cross kernel (n, m) of non-member ``j``'s velocities."""
         data, r = self.data, self.data.slices[j]
-        if j in self.members:  # leave-one-out: the block of (A^-1) at j's rows, via X = L^{-1} E_j
-            a, b = self._block(j)
-            unit = np.zeros((self.idx.size - a, b - a))
-            unit[np.arange(b - a), np.arange(b - a)] = 1.0
-            x = solve_triangular(self.chol[a:, a:], unit, lower=True, check_finite=False)
-            cov = np.linalg.inv(x.T @ x)
-            return data.velocities[r] - cov @ (x.T @ self.white_v[a:]), cov
         cross = self.proj[:, r]
         cov = data.kernel[r, r] + np.diag(data.noise_var[r]) - cross.T @ cross
-        mean = cross.T @ self.white_v
-        self._predictive = (j, mean, cov, cross)
+        return cross.T @ self.white_v, cov, cross
+
+    def _padded_predictives(self) -> tuple[np.ndarray, np.ndarray]:
+        """Predictive means (I, M, 2) and covariances (I, M, M) of every item, padded (see ``GibbsData``).
+
+        Non-members condition on all members, members on the others
+        (leave-one-out: ``cov = (A^{-1})_jj^{-1}``, ``mean = v_j - cov (A^{-1} V)_j``).
+        """
+        data = self.data
+        cross = self.proj[:, data.padded_rows] * data.padded_mask  # (n, I, M)
+        cov = data.padded_prior - np.einsum("kia,kib->iab", cross, cross)
+        mean = np.einsum("kia,kc->iac", cross, self.white_v)
+        members = np.array(self.members)
+        mask = data.padded_mask[members]
+        local = np.zeros(mask.shape, int)
+        local[mask] = np.arange(self.idx.size)  # each member's rows within the cluster (joining order)
+        inverse = solve_triangular(self.chol, np.eye(self.idx.size), lower=True, check_finite=False)  # L^{-1}
+        columns = inverse[:, local] * mask  # L^{-1} E_j, (n, members, M)
+        precision = np.einsum("kia,kib->iab", columns, columns) + (~mask)[:, :, None] * np.eye(mask.shape[1])
+        loo_cov = np.linalg.inv(precision)
+        cov[members] = loo_cov
+        mean[members] = data.padded_velocities[members] - loo_cov @ np.einsum("kia,kc->iac", columns, self.white_v)
         return mean, cov
+
+    def log_predictives_all(self) -> np.ndarray:
+        """``log p(V_j | P_j, E_k)`` of every item ``j`` (less ``j`` itself if a member), shape (I,)."""
+        if self._log_predictive is None:
+            data = self.data
+            mean, cov = self._padded_predictives()
+            chol = np.linalg.cholesky(cov)
+            white = np.linalg.solve(chol, data.padded_velocities - mean)
+            logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+            self._log_predictive = -0.5 * np.sum(white**2, axis=(1, 2)) - logdet - data.sizes * np.log(2 * np.pi)
+        return self._log_predictive
 
     @staticmethod
     def log_predictives(clusters: Sequence["_Cluster"], j: int) -> np.ndarray:
-        """``log p(V_j | P_j, E_k)`` for every cluster ``k`` (less ``j`` itself), the Gaussians batched.
-
-        A cluster's state never changes (updates return new clusters), so
-        each density is computed once per (cluster, item): after burn-in most
-        Gibbs moves leave every field as it was and cost only lookups.
-        """
-        missing = [c for c in clusters if j not in c._log_predictive]
-        if missing:
-            data = missing[0].data
-            means, covs = zip(*(c.predictive(j) for c in missing))
-            chol = np.linalg.cholesky(np.stack(covs))
-            white = np.linalg.solve(chol, data.velocities[data.slices[j]] - np.stack(means))
-            logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-            values = -0.5 * np.sum(white**2, axis=(1, 2)) - logdet - chol.shape[1] * np.log(2 * np.pi)
-            for c, value in zip(missing, values):
-                c._log_predictive[j] = float(value)
-        return np.array([c._log_predictive[j] for c in clusters])
+        """``log p(V_j | P_j, E_k)`` for every cluster ``k`` (less ``j`` itself)."""
+        return np.array([c.log_predictives_all()[j] for c in clusters])
 
     def joined(self, j: int) -> "_Cluster":
         """The cluster with item ``j`` appended."""
-        if self._predictive is None or self._predictive[0] != j:
-            self.predictive(j)
-        _, mean, cov, cross = self._predictive
+        mean, cov, cross = self.predictive(j)
         data, r = self.data, self.data.slices[j]
         factor = np.linalg.cholesky(cov)
         n, m = self.chol.shape[0], factor.shape[0]
