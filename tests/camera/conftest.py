@@ -21,3 +21,8 @@ def load_reference(name: str):
 @pytest.fixture(scope="session")
 def reference_dpgp():
     return load_reference("reference_dpgp")
+
+
+@pytest.fixture(scope="session")
+def reference_coverage():
+    return load_reference("reference_coverage")

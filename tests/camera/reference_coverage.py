@@ -41,43 +41,8 @@ class _MaxAddTree:
 
 
 def max_weight_rectangle_python(points, weights, lx: float, ly: float) -> tuple[float, float, float]:
-    """Closed ``lx`` x ``ly`` axis-parallel rectangle of maximum covered weight (4.85)-(4.86).
-
-    Parameters
-    ----------
-    points : array_like, shape (n, 2)
-        Particle positions ``x_jis(k+1^-)`` [m].
-    weights : array_like, shape (n,)
-        Non-negative weights ``omega_jis(k+1^-) h_i[x_jis(k+1^-)]`` (4.86).
-        Negative weights are rejected with :class:`InputError`: with them the
-        optimum need not touch a point and the candidate set below is incomplete.
-    lx, ly : float
-        Rectangle (FOV) width and height [m], >= 0.
-
-    Returns
-    -------
-    x, y : float
-        Lower-left corner of an optimal rectangle ``[x, x+lx] x [y, y+ly]``.
-        Points on the boundary count as covered.  Among ties the smallest
-        ``x`` and then the smallest ``y`` among the corners at positive-weight
-        points is returned; with no positive weight, (0, 0).
-    weight : float
-        Total weight covered, the maximum of ``J`` (4.85).
-
-    Notes
-    -----
-    With non-negative weights some optimal rectangle has its left edge at a
-    point's x and its bottom edge at a point's y (slide it right/up until it
-    touches).  The sweep visits the distinct x's in order; point ``p`` is
-    active while ``x_a <= p_x <= x_a + lx`` and adds its weight to the bottom
-    edges ``y_b`` with ``y_b <= p_y <= y_b + ly``.  Both runs are found with
-    the same floating-point comparisons as :func:`rectangle_weight`, so the
-    result agrees with brute force bit for bit up to summation order.
-    ``O(n log n)`` time, ``O(n)`` memory.
-    """
+    """The pure-Python sweep: same arguments, result and tie rule as ``max_weight_rectangle``."""
     pts, w, lx, ly = _check(points, weights, lx, ly)
-    # Zero-weight points cannot change the optimum's value: drop them (particles
-    # ruled out by an empty measurement are many).
     pts, w = pts[w > 0], w[w > 0]
     if pts.shape[0] == 0:
         return 0.0, 0.0, 0.0

@@ -66,3 +66,22 @@ def test_bad_input():
     with pytest.raises(InputError, match="lx"):
         max_weight_rectangle([[0, 0]], [1.0], -1, 1)
     assert max_weight_rectangle(np.zeros((0, 2)), [], 1, 1) == (0.0, 0.0, 0.0)
+
+
+def _mission_like(rng):
+    """Clouds of particles with equal weights per field (many exact ties), as in camera-intruder."""
+    targets, fields = int(rng.integers(1, 5)), int(rng.integers(1, 7))
+    centres = rng.uniform(2, 18, (targets, 1, 1, 2))
+    pts = (centres + rng.normal(0, 1.5, (targets, fields, 50, 2))).reshape(-1, 2)
+    w = np.repeat(rng.dirichlet(np.ones(targets * fields)) / 50, 50)
+    w[rng.uniform(size=w.size) < 0.3] = 0.0  # particles ruled out by an empty measurement
+    return pts, w, *rng.uniform(1, 9, 2)
+
+
+@pytest.mark.parametrize("kind", ["grid", "ties", "continuous", "mission"])
+def test_compiled_sweep_equals_the_python_sweep(kind, reference_coverage):
+    """Same corner and weight bit for bit, ties included: the same float operations in the same order."""
+    rng = np.random.default_rng(10 + ["grid", "ties", "continuous", "mission"].index(kind))
+    for _ in range(60):
+        case = _mission_like(rng) if kind == "mission" else _random_case(rng, kind)
+        assert max_weight_rectangle(*case) == reference_coverage.max_weight_rectangle_python(*case)

@@ -10,6 +10,8 @@ from sensorplan.solvers.camera.particle_filter import (
     in_rectangle,
     initial_particles,
     mc_expected_kl,
+    particle_information,
+    particle_information_levels,
     predict,
     update_not_seen,
     update_seen,
@@ -77,3 +79,17 @@ def test_mc_variance_quick_grid_and_claim():
     assert -1.4 < result.value < -0.6 and result.ci95[0] <= result.value <= result.ci95[1]
     inside = -1.1 < result.ci95[0] and result.ci95[1] < -0.9
     assert (result.verdict == "reproduced") == inside
+
+
+def test_information_of_all_zoom_levels_equals_one_level_at_a_time():
+    """One rho (4.57) pass for every sigma_v^2 gives each level's weights (4.86) bit for bit, GP_0 included."""
+    rng = np.random.default_rng(4)
+    interest = rng.uniform(0, 20, (25, 2))
+    gps = [_uniform_flow_gp(), fit_gp(np.zeros((0, 2)), np.zeros((0, 2)), 0.1, 3.0)]
+    pres = [precompute(gp, interest) for gp in gps]
+    ps = ParticleSet(rng.uniform(0, 20, (2, 30, 2)), rng.dirichlet(np.ones(60)).reshape(2, 30))
+    noise = [0.05, 0.3]
+    levels = particle_information_levels(ps, pres, noise)
+    assert levels.shape == (2, 2, 30)
+    for level, nv in enumerate(noise):
+        assert np.array_equal(levels[level], particle_information(ps, pres, nv))
