@@ -17,6 +17,7 @@ seeds its particles; the camera sees targets only through (2.5) in the FOV.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -145,13 +146,19 @@ def _refielded(ps: ParticleSet, w: np.ndarray, rng) -> ParticleSet:
 class _Learner:
     """DP-GP model, its h_i precomputations, and the training set."""
 
-    def __init__(self, tracks: list[TrackData], settings: MissionSettings, rng):
+    def __init__(self, tracks: Sequence[TrackData], settings: MissionSettings, rng, model: DPGPModel | None = None):
         self.tracks, self.settings, self.rng = list(tracks), settings, rng
         self.version = 0
-        self.refit()
+        if model is None:
+            self.refit()
+        else:
+            self.use(model)
 
     def refit(self) -> None:
-        self.model = fit_dpgp(self.tracks, self.rng, self.settings.gibbs)
+        self.use(fit_dpgp(self.tracks, self.rng, self.settings.gibbs))
+
+    def use(self, model: DPGPModel) -> None:
+        self.model = model
         self.fields = self.model.fields_with_base()
         self.pres = [precompute(gp, INTEREST_POINTS) for gp in self.fields]
         self.version += 1
@@ -162,6 +169,42 @@ class _Learner:
         if target.association[0] != key:
             target.association = (key, association_probabilities(self.model, target.track()))
         return target.association[1]
+
+
+@dataclass(frozen=True)
+class _MissionStart:
+    """What a mission's seed fixes before its first step, the same for every strategy.
+
+    The prior training tracks, the model learned from them, the held-out
+    test set and its RMS error (5.4), and the states of the world and
+    learning streams after drawing them.
+    """
+
+    tracks: tuple
+    model: DPGPModel
+    tests: tuple
+    rms: float
+    world_state: dict
+    learn_state: dict
+
+
+@lru_cache(maxsize=4)
+def _mission_start(prior: str, seed: int, s: MissionSettings) -> _MissionStart:
+    """The start of every mission of (``prior``, ``seed``, ``s``), computed once per process.
+
+    The strategies of one study row share it: the first Gibbs fit and the
+    first RMS evaluation are the same for all of them (the streams are
+    spawned from the seed, the model does not depend on the strategy).
+    """
+    world, _, _, learn_rng, test_rng = (np.random.default_rng(q) for q in np.random.SeedSequence(seed).spawn(5))
+    tracks = tuple(prior_tracks(prior, world))
+    model = fit_dpgp(tracks, learn_rng, s.gibbs)
+    tests = []
+    for _ in range(s.test_trajectories):
+        traj = simulate_trajectory(int(test_rng.integers(N_FIELDS)), test_rng)
+        tests.append((traj, _observed(traj, s.zooms[0], test_rng)))
+    return _MissionStart(tracks, model, tuple(tests), rms_velocity_error(model, tests),
+                         world.bit_generator.state, learn_rng.bit_generator.state)
 
 
 def run_mission(strategy: str, prior: str, seed: int, settings: MissionSettings = MissionSettings()) -> dict:
@@ -176,14 +219,12 @@ def run_mission(strategy: str, prior: str, seed: int, settings: MissionSettings 
     """
     check_strategy(strategy)
     s = settings
-    streams = np.random.SeedSequence(seed).spawn(5)
-    world, sensor, plan_rng, learn_rng, test_rng = (np.random.default_rng(q) for q in streams)
-    learner = _Learner(prior_tracks(prior, world), s, learn_rng)
-    tests = []
-    for _ in range(s.test_trajectories):
-        traj = simulate_trajectory(int(test_rng.integers(N_FIELDS)), test_rng)
-        tests.append((traj, _observed(traj, s.zooms[0], test_rng)))
-    times, rms = [0], [rms_velocity_error(learner.model, tests)]
+    start = _mission_start(prior, seed, s)
+    world, sensor, plan_rng, learn_rng = (np.random.default_rng(q) for q in np.random.SeedSequence(seed).spawn(4))
+    world.bit_generator.state, learn_rng.bit_generator.state = start.world_state, start.learn_state
+    learner = _Learner(start.tracks, s, learn_rng, start.model)
+    tests = start.tests
+    times, rms = [0], [start.rms]
 
     targets: list[_Target] = []
     new_tracks: list[TrackData] = []
