@@ -37,6 +37,7 @@ from sensorplan.models.errors import SolverError
 from sensorplan.models.angles import wrap_angle
 from sensorplan.models.tracking import TrackingParameters, target_noise, target_transition
 from sensorplan.models.unicycle import discrete_rhs
+from sensorplan.ocp.codegen import compiled
 from sensorplan.ocp.interrupts import native_solve, raise_if_interrupted
 
 
@@ -83,40 +84,54 @@ def step_detection(dt: float, panels: int = DEFAULT_PANELS) -> ca.Function:
                        ["u", "q_r", "mean", "cov", "alpha", "gamma"], ["p_d", "grad"])
 
 
+@functools.lru_cache(maxsize=32)
+def compiled_step_detection(dt: float, panels: int = DEFAULT_PANELS) -> ca.Function:
+    """:func:`step_detection` generated to C and compiled (cached on disk; bitwise the virtual machine)."""
+    return compiled(step_detection(dt, panels))
+
+
 A1_BLOCK = 20  # iterations of Algorithm A.1 per CasADi call (the Python call overhead dominates one P_d)
+
+#: Entries of the vectors :func:`a1_block` works on: the iterate ``[u (2), P_d, g (2), code, count]`` and the
+#: step's data ``[q_r (3), mean (2), vec(cov) (4), alpha, gamma, eta, epsilon, v_max, w_max]``.
+A1_STATE, A1_DATA = 7, 15
+
+
+@functools.lru_cache(maxsize=32)
+def a1_iteration(dt: float, panels: int = DEFAULT_PANELS) -> ca.Function:
+    """One step of the projected, monotone A.1 loop: ``(state, data) -> state`` (layout :data:`A1_STATE`).
+
+    ``code`` 0 = still running, 1 = converged (``|P_U(u + eta g) - u| <= epsilon``),
+    2 = the full step did not increase P_d (the caller backtracks); ``count``
+    counts the iterations run. Same arithmetic as the Python loop of
+    :func:`algorithm_a1`; the state is frozen once ``code != 0``.
+    """
+    f = step_detection(dt, panels)
+    state, data = ca.SX.sym("state", A1_STATE), ca.SX.sym("data", A1_DATA)
+    u, p, g, code, count = state[0:2], state[2], state[3:5], state[5], state[6]
+    q, mean, cov = data[0:3], data[3:5], ca.reshape(data[5:9], 2, 2)
+    alpha, gamma, eta, epsilon, v_max, w_max = (data[i] for i in range(9, 15))
+    lower, upper = ca.vertcat(-v_max, -w_max), ca.vertcat(v_max, w_max)
+    active = code == 0
+    u_full = ca.fmin(ca.fmax(u + eta * g, lower), upper)
+    converged = ca.norm_2(u_full - u) <= epsilon
+    p_new, g_new = f(u_full, q, mean, cov, alpha, gamma)
+    accept = ca.logic_and(active, ca.logic_and(ca.logic_not(converged), p_new >= p))
+    code_new = ca.if_else(active, ca.if_else(converged, 1, ca.if_else(p_new >= p, 0, 2)), code)
+    out = ca.vertcat(ca.if_else(accept, u_full, u), ca.if_else(accept, p_new, p), ca.if_else(accept, g_new, g),
+                     code_new, count + active)
+    return ca.Function("a1_iteration", [state, data], [out], ["state", "data"], ["next_state"])
 
 
 @functools.lru_cache(maxsize=32)
 def a1_block(dt: float, panels: int = DEFAULT_PANELS, iterations: int = A1_BLOCK) -> ca.Function:
-    """``iterations`` unrolled steps of the projected, monotone A.1 loop in one CasADi Function.
+    """``iterations`` steps of :func:`a1_iteration` in one call: ``(state, data) -> state``.
 
-    Inputs ``(u, p, g, q_r, mean, cov, alpha, gamma, eta, epsilon, v_max, w_max)``, outputs
-    ``(u, p, g, code, count)``: ``code`` 0 = still running, 1 = converged
-    (``|P_U(u + eta g) - u| <= epsilon``), 2 = the full step did not increase
-    P_d (the caller backtracks); ``count`` = iterations used. Same arithmetic
-    as the Python loop of :func:`algorithm_a1`; frozen once ``code != 0``.
+    The iteration is generated to C and compiled (``sensorplan.ocp.codegen``,
+    cached on disk; bitwise the virtual machine's arithmetic) and folded
+    ``iterations`` times, so one Python call runs the whole block.
     """
-    f = step_detection(dt, panels)
-    u0, g0 = ca.SX.sym("u", 2), ca.SX.sym("g", 2)
-    p0 = ca.SX.sym("p")
-    q, mean, cov = ca.SX.sym("q_r", 3), ca.SX.sym("mean", 2), ca.SX.sym("cov", 2, 2)
-    alpha, gamma, eta, epsilon = (ca.SX.sym(n) for n in ("alpha", "gamma", "eta", "epsilon"))
-    v_max, w_max = ca.SX.sym("v_max"), ca.SX.sym("w_max")
-    lower, upper = ca.vertcat(-v_max, -w_max), ca.vertcat(v_max, w_max)
-    u, p, g, code, count = u0, p0, g0, ca.SX(0), ca.SX(0)
-    for _ in range(iterations):
-        active = code == 0
-        u_full = ca.fmin(ca.fmax(u + eta * g, lower), upper)
-        converged = ca.norm_2(u_full - u) <= epsilon
-        p_new, g_new = f(u_full, q, mean, cov, alpha, gamma)
-        accept = ca.logic_and(active, ca.logic_and(ca.logic_not(converged), p_new >= p))
-        u = ca.if_else(accept, u_full, u)
-        p = ca.if_else(accept, p_new, p)
-        g = ca.if_else(accept, g_new, g)
-        count = count + active
-        code = ca.if_else(active, ca.if_else(converged, 1, ca.if_else(p_new >= p, 0, 2)), code)
-    inputs = [u0, p0, g0, q, mean, cov, alpha, gamma, eta, epsilon, v_max, w_max]
-    return ca.Function("a1_block", inputs, [u, p, g, code, count])
+    return compiled(a1_iteration(dt, panels)).fold(iterations)
 
 
 def admissible(u, params: TrackingParameters) -> bool:
@@ -164,7 +179,7 @@ def algorithm_a1(situation: Situation, params: TrackingParameters, u0=(0.0, 0.0)
         disables it.
     """
     panels = required_panels(situation.robot, situation.mean, situation.cov, params.alpha, params.gamma, minimum=1)
-    f = step_detection(params.dt, panels)
+    f = compiled_step_detection(params.dt, panels)
     args = [ca.DM(situation.robot), ca.DM(situation.mean), ca.DM(situation.cov), params.alpha, params.gamma]
 
     def evaluate(u):
@@ -186,15 +201,16 @@ def algorithm_a1(situation: Situation, params: TrackingParameters, u0=(0.0, 0.0)
             p, g = evaluate(u)
         return A1Result(u, p, max_iterations, "max iterations")
     block = a1_block(params.dt, panels)
-    constants = args + [eta, epsilon, params.v_max, params.w_max]
+    data = np.concatenate([situation.robot, situation.mean, np.asarray(situation.cov, float).ravel(order="F"),
+                           [params.alpha, params.gamma, eta, epsilon, params.v_max, params.w_max]])
     iteration = 0
     while iteration < max_iterations:
-        u_dm, p_dm, g_dm, code, count = block.call([ca.DM(u), p, ca.DM(g)] + constants)
-        u, p, g = u_dm.full().ravel(), float(p_dm), g_dm.full().ravel()
-        iteration += int(count)
-        if int(code) == 1:
+        state = block(np.concatenate([u, [p], g, [0.0, 0.0]]), data).full().ravel()
+        u, p, g, code, count = state[0:2], float(state[2]), state[3:5], int(state[5]), int(state[6])
+        iteration += count
+        if code == 1:
             return A1Result(u, p, iteration, "converged")
-        if int(code) == 2:  # the full step failed to increase P_d: halve it (rare)
+        if code == 2:  # the full step failed to increase P_d: halve it (rare)
             u_full = clip_control(u + eta * g, params)
             step = 0.5
             while True:
