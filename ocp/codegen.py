@@ -9,7 +9,8 @@ faster compiled. The C source is CasADi's own code generator; the shared
 library is keyed by a hash of the source, the CasADi version and the compiler
 flags, kept in ``$SENSORPLAN_CACHE`` (default ``~/.cache/sensorplan``), written
 under a temporary name and renamed, so concurrent processes (Dask workers)
-never load a half-written file. The flags leave out ``-ffast-math`` and FMA
+never load a half-written file, and built under a per-library lock, so
+processes that need the same library at once compile it once. The flags leave out ``-ffast-math`` and FMA
 contraction, so the compiled function performs the same IEEE operations in
 the same order as the virtual machine (the tests compare them bit for bit).
 Without a C compiler, or with ``SENSORPLAN_COMPILE=0``, the function is
@@ -32,6 +33,7 @@ on stderr (once per process) and uses the virtual machine.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shlex
@@ -74,16 +76,35 @@ def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Functi
         source = Path(scratch, f"{name}.c").read_text()
         key = hashlib.sha256("\n".join([ca.__version__, compiler, *FLAGS, source]).encode()).hexdigest()[:20]
         library = cache_dir() / f"{name}_{key}.so"
-        if not library.is_file():
-            library.parent.mkdir(parents=True, exist_ok=True)
-            partial = library.with_name(f"{library.name}.{os.getpid()}.tmp")
-            result = subprocess.run([compiler, *FLAGS, "-o", str(partial), str(Path(scratch, f"{name}.c"))],
-                                    capture_output=True, text=True)
-            if result.returncode != 0:
-                partial.unlink(missing_ok=True)
-                return function  # a broken toolchain costs speed, never results
-            os.replace(partial, library)
+        with _building(library) if not library.is_file() else contextlib.nullcontext():
+            if not library.is_file():
+                partial = library.with_name(f"{library.name}.{os.getpid()}.tmp")
+                result = subprocess.run([compiler, *FLAGS, "-o", str(partial), str(Path(scratch, f"{name}.c"))],
+                                        capture_output=True, text=True)
+                if result.returncode != 0:
+                    partial.unlink(missing_ok=True)
+                    return function  # a broken toolchain costs speed, never results
+                os.replace(partial, library)
     return ca.external(name, str(library))
+
+
+@contextlib.contextmanager
+def _building(library: Path):
+    """Hold ``library``'s build lock (a POSIX advisory lock on a sibling file; none elsewhere), so that
+    processes needing the same library at once (two workers on one study cell) compile it once:
+    the others wait and then find it in the cache."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: concurrent builds stay correct (atomic rename), only redundant
+        yield
+        return
+    with open(library.with_name(f"{library.name}.lock"), "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 # ---------------------------------------------------------------------- whole NLPs
@@ -121,12 +142,13 @@ def compiled_nlpsol(name: str, plugin: str, problem: dict, options: dict):
     key = _hash(problem, plugin, options, compiler)
     library = cache_dir() / f"nlp_{key}.so"
     compile_s = 0.0
-    if not library.exists():
-        start = time.perf_counter()
-        generator = ca.nlpsol(name, plugin, problem, options)
-        if not _build_library(generator, library, compiler):
-            return None
-        compile_s = time.perf_counter() - start
+    with _building(library) if not library.exists() else contextlib.nullcontext():
+        if not library.exists():
+            start = time.perf_counter()
+            generator = ca.nlpsol(name, plugin, problem, options)
+            if not _build_library(generator, library, compiler):
+                return None
+            compile_s = time.perf_counter() - start
     return ca.nlpsol(name, plugin, str(library), options), compile_s
 
 

@@ -43,3 +43,33 @@ def test_large_functions_stay_on_the_virtual_machine(compiling):
     ws, _ = concave_obstacle()
     machine = controller.team_step(controller.closed_loop_for(ws).step, 1)
     assert codegen.compiled(machine, max_instructions=100) is machine
+
+
+def test_processes_needing_one_library_at_once_compile_it_once(compiling, monkeypatch):
+    import threading
+
+    import casadi as ca
+
+    x = ca.SX.sym("x", 3)
+    function = ca.Function("lock_probe", [x], [ca.sin(x) * ca.sumsqr(x)])
+    runs = []
+    real_run = codegen.subprocess.run
+
+    def slow_compiler(*args, **kwargs):
+        runs.append(args)
+        threading.Event().wait(0.5)  # a slow compile: the other caller arrives while it runs
+        return real_run(*args, **kwargs)
+
+    monkeypatch.setattr(codegen.subprocess, "run", slow_compiler)
+    results = [None, None]
+
+    def build(i):  # each thread opens the lock file itself, as another process would
+        results[i] = codegen.compiled(function)
+
+    threads = [threading.Thread(target=build, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(runs) == 1 and all(r.class_name() == "External" for r in results)
+    assert len(list(compiling.rglob("*.so"))) == 1
