@@ -99,7 +99,24 @@ def bench_team(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
-BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team}
+def bench_a1(repeats: int) -> dict:
+    """visibility-sweep's Algorithm A.1 closed loop (EKF + A.1), alpha = pi/2, gamma = 5 m, 300 steps."""
+    from sensorplan.models.tracking import TrackingParameters
+    from sensorplan.solvers.visibility.controllers import optimized_visibility_controller
+    from sensorplan.solvers.visibility.simulation import simulate
+
+    reference = load_reference("visibility", "reference_a1")
+    params = TrackingParameters(alpha=np.pi / 2, gamma=5.0)
+    simulate(optimized_visibility_controller, params=params, steps=300, seed=1)  # compile (or load) outside the timing
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: simulate(optimized_visibility_controller, params=params, steps=300, seed=1),
+        lambda: simulate(reference.optimized_visibility_controller, params=params, steps=300, seed=1), repeats)
+    assert np.array_equal(fast.controls, slow.controls) and np.array_equal(fast.estimate, slow.estimate)
+    return {"kernel": "A.1 closed loop", "size": "300 steps, alpha pi/2, gamma 5 m", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team, "a1": bench_a1}
 
 
 def main(argv=None) -> None:
