@@ -32,8 +32,11 @@ algebra, line search: ``solver_wall_s - function_s``). Ratios: ``core / rockit``
 ``core / opti`` (the best core IPOPT variant against each), and
 ``core_fatrop / core`` per evaluation mode.
 
+Also, per case, the NLPs that IPOPT sees (:func:`nlp_structure`; ``--no-structure`` leaves it out), and
+with ``--goals K`` instead the compiled core against Opti on ``K`` seeded unicycle goals (:func:`goal_sweep`).
+
 Run: ``python benchmarks/bench_ocp.py [--repeats R] [--cases vdp:200,unicycle:50,unicycle:200] [--no-rockit]
-[--json]``.
+[--no-structure] [--goals K [--seed S]] [--json]``.
 """
 from __future__ import annotations
 
@@ -48,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from sensorplan.models import unicycle
+from sensorplan.models.errors import SolverError
 from sensorplan.models.integrators import rk4
 from sensorplan.ocp import OCP, FreeTime
 
@@ -75,7 +79,7 @@ def core_vdp(N):
     return ocp, {"x0": [0.0, 1.0]}
 
 
-def core_unicycle(N):
+def core_unicycle(N, goal=UNI_GOAL):
     ocp = OCP(N=N, T=FreeTime(guess=10.0, lb=1e-2, ub=1e4))
     x, u = ocp.state("x", unicycle.NX), ocp.control("u", unicycle.NU)
     ocp.set_ode(unicycle.ode_rhs(x, u), integrator="rk4", substeps=UNI_M)
@@ -83,18 +87,18 @@ def core_unicycle(N):
     ocp.set_bounds(u, [-BOUNDS.a_max, -BOUNDS.w_max], [BOUNDS.a_max, BOUNDS.w_max])
     ocp.set_bounds(x[3], -BOUNDS.v_max, BOUNDS.v_max)
     ocp.subject_to_initial(x == [*UNI_START, 0.0])
-    ocp.subject_to_final(x[:2] == UNI_GOAL[:2])
+    ocp.subject_to_final(x[:2] == goal[:2])
     ocp.subject_to_final(x[3] == 0)
-    ocp.subject_to_final(ca.sin(x[2] - UNI_GOAL[2]) == 0)
-    ocp.subject_to_final(ca.cos(x[2] - UNI_GOAL[2]) >= 0)
+    ocp.subject_to_final(ca.sin(x[2] - goal[2]) == 0)
+    ocp.subject_to_final(ca.cos(x[2] - goal[2]) >= 0)
     return ocp, {}
 
 
 CORE = {"vdp": core_vdp, "unicycle": core_unicycle}
 
 
-def build_core(problem, N, solver, compiled):
-    ocp, params = CORE[problem](N)
+def build_core(problem, N, solver, compiled, **setup):
+    ocp, params = CORE[problem](N, **setup)
     options = CORE_IPOPT if solver == "ipopt" else {}
     first = ocp.solve(params=params, solver=solver, options=options, compiled=compiled)  # builds
 
@@ -123,7 +127,7 @@ def opti_vdp(N):
     return opti, J, [(X, 0.0), (U, 0.0)]
 
 
-def opti_unicycle(N):
+def opti_unicycle(N, goal=UNI_GOAL):
     opti = ca.Opti()
     X, U, T = opti.variable(4, N + 1), opti.variable(2, N), opti.variable()
     for k in range(N):
@@ -135,18 +139,18 @@ def opti_unicycle(N):
     opti.subject_to(opti.bounded(-BOUNDS.v_max, X[3, :], BOUNDS.v_max))
     opti.subject_to(opti.bounded(1e-2, T, 1e4))
     opti.subject_to(X[:, 0] == [*UNI_START, 0.0])
-    opti.subject_to(X[:2, -1] == UNI_GOAL[:2])
+    opti.subject_to(X[:2, -1] == goal[:2])
     opti.subject_to(X[3, -1] == 0)
-    opti.subject_to(ca.sin(X[2, -1] - UNI_GOAL[2]) == 0)
-    opti.subject_to(ca.cos(X[2, -1] - UNI_GOAL[2]) >= 0)
+    opti.subject_to(ca.sin(X[2, -1] - goal[2]) == 0)
+    opti.subject_to(ca.cos(X[2, -1] - goal[2]) >= 0)
     return opti, T, [(X, 0.0), (U, 0.0), (T, 10.0)]
 
 
 OPTI = {"vdp": opti_vdp, "unicycle": opti_unicycle}
 
 
-def build_opti(problem, N):
-    opti, objective, initial = OPTI[problem](N)
+def build_opti(problem, N, **setup):
+    opti, objective, initial = OPTI[problem](N, **setup)
     opti.solver("ipopt", {"expand": True, "print_time": False}, IPOPT)
 
     def solve():
@@ -212,6 +216,64 @@ def build_rockit(problem, N):
     return solve, {"nlpsol_s": time.perf_counter() - start}
 
 
+# ---------------------------------------------------------------------- the NLPs IPOPT sees
+def core_forms(problem, N):
+    """The core's NLPs for IPOPT as ``{form: (x, p, f, g, lbx, ubx, lbg, ubg, x0, p value)}``: its own transcription
+    (a free horizon as one scalar ``T``, bounds as variable bounds) and, for a free horizon, the time-scaled
+    form that fatrop gets (a state ``T_k`` per node with ``T_{k+1} = T_k``)."""
+    ocp, params = CORE[problem](N)
+    p = np.concatenate([np.ravel(value) for value in params.values()]) if params else np.zeros(0)
+    forms = {}
+    for form, time_state in (("core", False), ("core_time_state", True)):
+        if time_state and not ocp.free_time:
+            continue
+        nlp = ocp.transcribe(time_state=time_state)
+        x0 = nlp.pack(np.zeros((N + 1, ocp.nx)), np.zeros((N, ocp.nu)), 10.0 if ocp.free_time else None)
+        forms[form] = (nlp.w, nlp.p, nlp.f, nlp.g, nlp.lbw, nlp.ubw, nlp.lbg, nlp.ubg, x0, p)
+    return forms
+
+
+def opti_form(problem, N):
+    """Opti's NLP (bounds as constraints), expanded to SX like ``expand=True``."""
+    opti, _, initial = OPTI[problem](N)
+    for variable, value in initial:
+        opti.set_initial(variable, value)
+    expanded = ca.Function("opti_nlp", [opti.x], [opti.f, opti.g]).expand()
+    x = ca.SX.sym("x", opti.nx)
+    f, g = expanded(x)
+    value = lambda expr: np.ravel(opti.debug.value(expr, opti.initial()))  # noqa: E731
+    inf = np.full(opti.nx, np.inf)
+    return {"opti": (x, ca.SX(0, 1), f, g, -inf, inf, value(opti.lbg), value(opti.ubg), value(opti.x), np.zeros(0))}
+
+
+def nlp_structure(problem, N, repeats):
+    """Per NLP form: sizes and sparsity of what IPOPT sees, its iterations, the objective after the first
+    iteration, and CPU time per iteration (all, and IPOPT's own: outside function evaluations), medians of
+    ``repeats`` cold solves with the benchmark's IPOPT options."""
+    rows = []
+    for form, (x, parameters, f, g, lbx, ubx, lbg, ubg, x0, p) in {**core_forms(problem, N),
+                                                                  **opti_form(problem, N)}.items():
+        lam = ca.SX.sym("lam", g.numel())
+        hessian = ca.triu(ca.hessian(f + ca.dot(lam, g), x)[0])
+        solver = ca.nlpsol(f"form_{form}", "ipopt", {"x": x, "f": f, "g": g, "p": parameters},
+                           {"print_time": False, "record_time": True, **CORE_IPOPT})
+        cpu, own = [], []
+        for _ in range(repeats):
+            solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            iterations = int(stats["iter_count"])
+            functions = sum(v for k, v in stats.items() if k.startswith("t_proc_nlp_"))
+            cpu.append(stats["t_proc_total"] / iterations)
+            own.append((stats["t_proc_total"] - functions) / iterations)
+        equality = np.asarray(lbg) == np.asarray(ubg)
+        rows.append({"form": form, "n": x.numel(), "bounded": int(np.sum(np.isfinite(lbx) | np.isfinite(ubx))),
+                     "m_eq": int(equality.sum()), "m_ineq": int((~equality).sum()),
+                     "jac_nnz": ca.jacobian(g, x).nnz(), "hess_nnz": hessian.nnz(), "iterations": iterations,
+                     "f_after_1": float(stats["iterations"]["obj"][1]),
+                     "ms_per_iter": 1e3 * statistics.median(cpu), "own_ms_per_iter": 1e3 * statistics.median(own)})
+    return rows
+
+
 # ---------------------------------------------------------------------- measuring
 def variants(problem, N, include_rockit=True):
     builders = {"core": lambda: build_core(problem, N, "ipopt", False),
@@ -262,9 +324,57 @@ def ratios(by: dict) -> dict:
         if other in by:
             out[f"solve {core}/{other}"] = by[core]["solve_s"] / by[other]["solve_s"]
             out[f"cpu {core}/{other}"] = by[core]["solve_cpu_s"] / by[other]["solve_cpu_s"]
+    if "opti" in by:
+        per_iteration = {name: by[name]["solve_cpu_s"] / by[name]["iterations"] for name in (core, "opti")}
+        out[f"cpu per iteration {core}/opti"] = per_iteration[core] / per_iteration["opti"]
+        out["cpu core_fatrop_c/opti (the core's default solver)"] = by["core_fatrop_c"]["solve_cpu_s"] \
+            / by["opti"]["solve_cpu_s"]
     for mode in ("", "_c"):
         out[f"solve core_fatrop{mode}/core{mode}"] = by[f"core_fatrop{mode}"]["solve_s"] / by[f"core{mode}"]["solve_s"]
     return out
+
+
+def goal_sweep(N: int, goals: int, seed: int, repeats: int) -> dict:
+    """The compiled core (IPOPT) against Opti(expand) on ``goals`` seeded minimum-time unicycle goals.
+
+    Goals: position uniform in [-10, 10]^2 m, heading uniform in [-pi, pi), from
+    ``(0, 0, 0)`` at rest, every solve cold from the benchmark's guess. Per
+    goal the ratio of median solve CPU times; over goals its median with a
+    95 % bootstrap interval (10 000 resamples). The claim ``core_c / Opti <=
+    0.6`` is reproduced if the interval lies below 0.6, refuted if above it,
+    else inconclusive (also with fewer than 6 comparable goals: failed solves
+    and goals where the two reach different local minima are left out).
+    """
+    rng = np.random.default_rng(seed)
+    rows = []
+    for goal in rng.uniform([-10.0, -10.0, -math.pi], [10.0, 10.0, math.pi], size=(goals, 3)):
+        goal = tuple(float(g) for g in goal)
+        try:
+            by = measure({"core_c": lambda goal=goal: build_core("unicycle", N, "ipopt", True, goal=goal),
+                          "opti": lambda goal=goal: build_opti("unicycle", N, goal=goal)}, repeats)
+        except (SolverError, RuntimeError) as exc:  # a failed solve (Opti raises RuntimeError): left out
+            rows.append({"goal": goal, "failed": str(exc).strip().splitlines()[-1], "ratio": None})
+            continue
+        core, opti = by["core_c"], by["opti"]
+        if not math.isclose(core["cost"], opti["cost"], rel_tol=1e-6):  # different local minima: not comparable
+            rows.append({"goal": goal, "failed": f"different local minima {core['cost']}, {opti['cost']}",
+                         "ratio": None})
+            continue
+        rows.append({"goal": goal, "T": core["cost"], "iterations": (core["iterations"], opti["iterations"]),
+                     "cpu_s": (core["solve_cpu_s"], opti["solve_cpu_s"]),
+                     "ratio": core["solve_cpu_s"] / opti["solve_cpu_s"],
+                     "ratio_per_iteration": (core["solve_cpu_s"] / core["iterations"])
+                     / (opti["solve_cpu_s"] / opti["iterations"])})
+    ratios = np.array([r["ratio"] for r in rows if r["ratio"] is not None])
+    if ratios.size == 0:
+        return {"N": N, "seed": seed, "goals": rows, "median_ratio": math.nan, "interval": (math.nan, math.nan),
+                "verdict": "inconclusive"}
+    boot = np.median(rng.choice(ratios, size=(10_000, ratios.size)), axis=1)
+    low, high = np.quantile(boot, [0.025, 0.975])
+    verdict = "inconclusive" if ratios.size < 6 else "reproduced" if high <= 0.6 else "refuted" if low > 0.6 \
+        else "inconclusive"
+    return {"N": N, "seed": seed, "goals": rows, "median_ratio": float(np.median(ratios)),
+            "interval": (float(low), float(high)), "verdict": verdict}
 
 
 def main(argv=None):
@@ -272,20 +382,39 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=11)
     parser.add_argument("--cases", default="vdp:200,unicycle:50,unicycle:200", help="problem:N, comma-separated")
     parser.add_argument("--no-rockit", action="store_true", help="leave rockit out (it is an optional extra)")
+    parser.add_argument("--no-structure", action="store_true",
+                        help="leave out the table of the NLPs IPOPT sees (core, time-scaled core, Opti)")
+    parser.add_argument("--goals", type=int, default=0,
+                        help="instead: the compiled core against Opti on this many seeded unicycle goals")
+    parser.add_argument("--seed", type=int, default=11, help="seed of the goals (--goals)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.goals:
+        return print_goal_sweeps(args)
     report = {"uptime": _uptime(), "runs": []}
     for case in args.cases.split(","):
         problem, N = case.split(":")
         by = measure(variants(problem, int(N), not args.no_rockit), args.repeats)
         costs = [row["cost"] for row in by.values()]
         assert max(costs) - min(costs) <= 1e-6 * abs(costs[0]), f"{case}: variants disagree: {costs}"
-        report["runs"].append({"problem": problem, "N": int(N), "rows": list(by.values()), "ratios": ratios(by)})
+        run = {"problem": problem, "N": int(N), "rows": list(by.values()), "ratios": ratios(by)}
+        if not args.no_structure:
+            run["structure"] = nlp_structure(problem, int(N), args.repeats)
+        report["runs"].append(run)
+    _publish(report, args.json, _print_runs)
+
+
+def _publish(report: dict, as_json: bool, print_text) -> None:
+    """Print ``report`` (with the load after the run) as JSON or, through ``print_text``, as text."""
     report["uptime_after"] = _uptime()
-    if args.json:
+    if as_json:
         print(json.dumps(report))
         return
     print(f"load before: {report['uptime']}\nload after:  {report['uptime_after']}")
+    print_text(report)
+
+
+def _print_runs(report: dict) -> None:
     for run in report["runs"]:
         print(f"\n{run['problem']} N={run['N']}")
         print(f"  {'variant':14} {'build_s':>8} {'compile_s':>9} {'solve_s':>8} {'cpu_s':>8} {'iter':>5} "
@@ -296,7 +425,39 @@ def main(argv=None):
                   f"{r.get('solver_other_s', float('nan')):7.4f} {r['cost']:14.10f}")
         for key, value in run["ratios"].items():
             print(f"  {key} = {value:.3f}" if isinstance(value, float) else f"  {key}: {value}")
+        if "structure" in run:
+            print(f"  {'NLP for IPOPT':16} {'n':>5} {'bounded':>7} {'m_eq':>5} {'m_ineq':>6} {'jac_nnz':>7} "
+                  f"{'hess_nnz':>8} {'iter':>5} {'f_after_1':>9} {'ms/iter':>7} {'own ms/iter':>11}")
+            for r in run["structure"]:
+                print(f"  {r['form']:16} {r['n']:5d} {r['bounded']:7d} {r['m_eq']:5d} {r['m_ineq']:6d} "
+                      f"{r['jac_nnz']:7d} {r['hess_nnz']:8d} {r['iterations']:5d} {r['f_after_1']:9.4f} "
+                      f"{r['ms_per_iter']:7.3f} {r['own_ms_per_iter']:11.3f}")
     print("\ntargets: solve core/rockit <= 0.5, core/opti <= 0.6; core_fatrop/core <= 0.67 at N=200")
+
+
+def print_goal_sweeps(args) -> None:
+    report = {"uptime": _uptime(), "sweeps": []}
+    for case in args.cases.split(","):
+        problem, N = case.split(":")
+        if problem == "unicycle":
+            report["sweeps"].append(goal_sweep(int(N), args.goals, args.seed, args.repeats))
+    _publish(report, args.json, _print_sweeps)
+
+
+def _print_sweeps(report: dict) -> None:
+    for sweep in report["sweeps"]:
+        print(f"\nunicycle N={sweep['N']}, {len(sweep['goals'])} goals (seed {sweep['seed']}): core_c / opti solve CPU")
+        for r in sweep["goals"]:
+            goal = ", ".join(f"{g:6.2f}" for g in r["goal"])
+            if r["ratio"] is None:
+                print(f"  goal ({goal}): {r['failed']}: left out")
+                continue
+            print(f"  goal ({goal}): T {r['T']:7.3f}  iterations {r['iterations'][0]:3d} / {r['iterations'][1]:3d}  "
+                  f"cpu {r['cpu_s'][0]:.4f} / {r['cpu_s'][1]:.4f} s  ratio {r['ratio']:.3f}  "
+                  f"per iteration {r['ratio_per_iteration']:.3f}")
+        low, high = sweep["interval"]
+        print(f"  median ratio {sweep['median_ratio']:.3f}, 95% bootstrap interval [{low:.3f}, {high:.3f}]: "
+              f"claim core_c/opti <= 0.6 {sweep['verdict']}")
 
 
 def _uptime() -> str:
