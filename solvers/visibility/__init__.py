@@ -3,7 +3,7 @@ Algorithm A.1 and the potential tracker, the information MPC, and the closed-loo
 tracking simulator.
 """
 from .controllers import (
-    Situation, situation_from_belief, step_detection, a1_block, admissible, clip_control,
+    Situation, situation_from_belief, step_detection, a1_iteration, a1_block, admissible, clip_control,
     A1Result, algorithm_a1, inscribed_circle_center, potential_control, OneStepNLP,
     optimized_visibility_controller, potential_controller)
 from .ekf import Belief, predict, measurement_model, update, nees
@@ -11,7 +11,7 @@ from .mpc import InformationMPC
 from .simulation import Run, target_trajectory, unicycle_step, initial_belief, simulate
 
 __all__ = [
-    'Situation', 'situation_from_belief', 'step_detection', 'a1_block', 'admissible',
+    'Situation', 'situation_from_belief', 'step_detection', 'a1_iteration', 'a1_block', 'admissible',
     'clip_control', 'A1Result', 'algorithm_a1', 'inscribed_circle_center', 'potential_control',
     'OneStepNLP', 'optimized_visibility_controller', 'potential_controller', 'Belief',
     'predict', 'measurement_model', 'update', 'nees', 'InformationMPC', 'Run',
