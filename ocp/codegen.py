@@ -43,8 +43,9 @@ import time
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir"]
+__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 
@@ -84,6 +85,39 @@ def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Functi
                 return function  # a broken toolchain costs speed, never results
             os.replace(partial, library)
     return ca.external(name, str(library))
+
+
+class NumpyFunction:
+    """A CasADi function of dense inputs evaluated into numpy arrays through its buffer interface.
+
+    ``NumpyFunction(f)(*args)`` returns the outputs of ``f(*args)`` as (rows, cols) float arrays (column-major
+    views of fresh buffers) without the ``DM`` conversions of a plain call, which cost more than evaluating
+    ``f`` for large outputs (a Jacobian of 70 000 entries: ~10x). The arithmetic is that of ``f``.
+    """
+
+    def __init__(self, function: ca.Function):
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise ValueError(f"{function.name()}: input {i} is sparse")
+        if not all(function.sparsity_out(i).is_dense() for i in range(function.n_out())):
+            function = ca.Function(function.name(), function.mx_in(),
+                                   [ca.densify(out) for out in function.call(function.mx_in())])
+        self.function = function
+        self._buffer, self._evaluate = function.buffer()
+        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._sizes = [function.nnz_in(i) for i in range(function.n_in())]
+
+    def __call__(self, *args) -> list:
+        inputs = [np.ravel(np.asarray(arg, dtype=float), order="F") for arg in args]
+        for i, value in enumerate(inputs):
+            if value.size != self._sizes[i]:
+                raise ValueError(f"{self.function.name()}: input {i} has {value.size} entries, expected {self._sizes[i]}")
+            self._buffer.set_arg(i, memoryview(value))
+        outputs = [np.empty(rows * cols) for rows, cols in self._shapes]
+        for i, value in enumerate(outputs):
+            self._buffer.set_res(i, memoryview(value))
+        self._evaluate()
+        return [value.reshape(shape, order="F") for value, shape in zip(outputs, self._shapes)]
 
 
 # ---------------------------------------------------------------------- whole NLPs

@@ -137,7 +137,8 @@ def run_sensor(point, seed) -> dict:
     size = dict(critic_hidden=(10, 10), actor_hidden=(8, 8), mode_hidden=(6,), n_init_samples=60,
                 init_iterations=150, classifier_iterations=100) if quick else {}
     cycles = int(point.get("max_cycles", MAX_CYCLES)) if quick else SENSOR_CYCLES
-    options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=0.0)
+    options = preset("descent", **size, init="constant", init_control=(0.5, 0.0), max_cycles=cycles, tol=0.0,
+                     jit=not quick)
     result = hybrid_adp(_sensor_model(horizon), options, seed=int(seed))
     costs = np.array([h.cost for h in result.history])
     final_modes = result.history[-1].modes  # the last cycle's policy, as final_cost

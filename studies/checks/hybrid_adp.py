@@ -24,15 +24,15 @@ def check_dhp_terms(rng: np.random.Generator):
     lq = chapter6_example(N=20)
     problem = mode_functions(lq)
     scales = Scales(np.array([0.6, 0.7]), np.array([2000.0, 3000.0]), np.array([5.0]), 800.0)
-    nets = network_functions(problem, scales, (8, 8), (6, 6), (4,))
-    terms = dhp_terms_function(problem, nets)
+    nets, s = network_functions(problem, (8, 8), (6, 6), (4,)), scales.vector(problem)
+    terms = dhp_terms_function(problem, nets, s)
     pairs = []
     for _ in range(N_POINTS):
         W = np.column_stack([nets.actor_net.initial_weights(rng) for _ in range(problem.n_modes)])
         x, k = rng.uniform(-0.7, 0.7, 2), float(rng.integers(0, 20))
         b_ad, A_ad = (np.asarray(v) for v in terms(x, k, W))
         for nu in range(problem.n_modes):
-            actor = lambda xx: np.asarray(nets.actor(xx, k, W[:, nu])).ravel()
+            actor = lambda xx: np.asarray(nets.actor(xx, k, W[:, nu], s)).ravel()
             u, c_x = actor(x), central_difference(actor, x)
             Q, R, A, B = lq.Q[nu], lq.R[nu], lq.A[nu], lq.B[nu]
             b_closed = 2 * Q @ x + c_x.T @ (2 * R @ u)

@@ -58,22 +58,29 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
+    NetworkFunctions, _control_gradient_function, _next_costate, scale_symbols)
 
-    NetworkFunctions, _control_gradient_function, _next_costate)
-def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, output_scale, S: int) -> ca.Function:
-    """``(w, X (n, S), K (1, S)) -> Y (p, S), J' (n_weights, S p)``: scaled outputs and their weight Jacobians
-    (column ``s p + i`` of ``J'`` is the gradient of output ``i`` at sample ``s``)."""
+
+def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, scales: np.ndarray, output_scale,
+                          S: int) -> ca.Function:
+    """``(w, X (n, S), K (1, S)) -> Y (p, S), J' (n_weights, S p)``: scaled outputs ``net(x, k; w, s) / output_scale``
+    and their weight Jacobians (column ``s p + i`` of ``J'`` is the gradient of output ``i`` at sample ``s``);
+    the scales ``s`` (:meth:`~sensorplan.solvers.switched.adp.functions.Scales.vector`) are constants."""
     w = ca.SX.sym("w", n_weights)
     x, k = ca.SX.sym("x", n_states), ca.SX.sym("k")
-    y = net(x, k, w) / ca.DM(output_scale)
+    y = net(x, k, w, ca.DM(scales)) / ca.DM(output_scale)
     jac_t = ca.densify(ca.jacobian(y, w).T)
-    return ca.Function("fit_jacobian", [w, x, k], [y, jac_t]).expand().map(S, "serial")
+    return ca.Function("fit_jacobian", [w, x, k], [y, jac_t]).expand().map("map", "serial", S, [0], [])
 
 
-def levenberg_marquardt(jac_fn: ca.Function, w: np.ndarray, X: np.ndarray, K: np.ndarray, targets: np.ndarray,
+def levenberg_marquardt(jac_fn, w: np.ndarray, X: np.ndarray, K: np.ndarray, targets: np.ndarray,
                         iterations: int = 30, mu: float = 1e-3, tol: float = 1e-8, rtol: float = 1e-4) -> tuple:
     """Fit ``net(X, K; w)`` to ``targets`` (scaled, (p, S)) in least squares by Levenberg-Marquardt.
+
+    ``jac_fn(w, X, K)`` returns the scaled outputs and the transposed Jacobian
+    (:func:`fit_jacobian_function`, or a :class:`~sensorplan.ocp.codegen.NumpyFunction` of it).
 
     Steps ``dw = -J' (J J' + mu I)^{-1} r`` (the sample-space form: fewer residuals than
     weights), accepted if they lower ``|r|^2`` (then ``mu /= 3``), else ``mu *= 4``; stops when
@@ -81,7 +88,7 @@ def levenberg_marquardt(jac_fn: ca.Function, w: np.ndarray, X: np.ndarray, K: np
     Returns the weights and the final RMS residual.
     """
     def residual(weights):
-        Y, J_t = (v.full() for v in jac_fn(weights, X, K))
+        Y, J_t = (np.ascontiguousarray(v) for v in jac_fn(weights, X, K))
         return (Y - targets).T.ravel(), J_t.T
 
     r, J = residual(w)
@@ -108,13 +115,14 @@ def control_gradient_function(problem, nets: NetworkFunctions) -> ca.Function:
     x, k, last = ca.SX.sym("x", n), ca.SX.sym("k"), ca.SX.sym("last")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
     Wl = ca.SX.sym("W_lambda", nets.critic_net.n_weights, E)
+    s = scale_symbols(problem)[0]
     U, G = [], []
     for nu in range(E):
-        u = nets.actor(x, k, Wc[:, nu])
-        lam = _next_costate(problem, nets, problem.dynamics[nu](x, u), k + 1, Wl[:, nu], last)
+        u = nets.actor(x, k, Wc[:, nu], s)
+        lam = _next_costate(problem, nets, problem.dynamics[nu](x, u), k + 1, Wl[:, nu], last, s)
         U.append(u)
         G.append(_control_gradient_function(problem, nu)(x, u, lam))
-    return ca.Function("control_gradient", [x, k, Wc, Wl, last], [ca.horzcat(*U), ca.horzcat(*G)]).expand()
+    return ca.Function("control_gradient", [x, k, Wc, Wl, last, s], [ca.horzcat(*U), ca.horzcat(*G)]).expand()
 
 
 def trajectory_terms_function(problem) -> ca.Function:
@@ -126,6 +134,24 @@ def trajectory_terms_function(problem) -> ca.Function:
     f = sum(onehot[e] * problem.dynamics[e](x, u) for e in range(E))
     one = ca.Function("trajectory_terms", [x, u, onehot], [ca.gradient(L, x), ca.reshape(ca.jacobian(f, x), n * n, 1)])
     return one.expand().map(problem.N, "serial")
+
+
+class DescentFunctions:
+    """The functions of the descent cycle of one learner, shared by its exploration branches: the fits
+    (scales as constants, evaluated into numpy by :class:`~sensorplan.ocp.codegen.NumpyFunction`) and, shared
+    by every seed, the control gradients and trajectory terms of its ``LearnerFunctions``."""
+
+    def __init__(self, learner):
+        p, nets, scales = learner.problem, learner.nets, learner.scales
+        u_norm = scales.u_scale if p.u_max is None else p.u_max
+        self.critic_fit = NumpyFunction(fit_jacobian_function(nets.critic, nets.critic_net.n_weights, p.n_states,
+                                                              learner.s, scales.lambda_scale, p.N))
+        self.actor_fit = NumpyFunction(fit_jacobian_function(nets.actor, nets.actor_net.n_weights, p.n_states,
+                                                             learner.s, u_norm, p.N))
+        shared = learner.functions
+        if getattr(shared, "descent_terms", None) is None:
+            shared.descent_terms = (control_gradient_function(p, nets).map(p.N, "serial"), trajectory_terms_function(p))
+        self.gradient, self.trajectory_terms = shared.descent_terms
 
 
 class DescentCycle:
@@ -156,16 +182,15 @@ class DescentCycle:
 
     def __init__(self, learner, step: float = 0.1, max_backtracks: int = 8, saturation: float = 0.999,
                  explore_cycles: int = 12, explore_below: float = 1e-3):
-        p, nets, scales = learner.problem, learner.nets, learner.scales
+        p, scales = learner.problem, learner.scales
         self.learner, self.alpha = learner, float(step)
         self.max_backtracks, self.saturation = int(max_backtracks), float(saturation)
-        N = p.N
-        self.critic_fit = fit_jacobian_function(nets.critic, nets.critic_net.n_weights, p.n_states,
-                                                scales.lambda_scale, N)
+        if getattr(learner, "descent_functions", None) is None:
+            learner.descent_functions = DescentFunctions(learner)
+        functions = learner.descent_functions
+        self.critic_fit, self.actor_fit = functions.critic_fit, functions.actor_fit
+        self.gradient, self.trajectory_terms = functions.gradient, functions.trajectory_terms
         self.u_norm = np.asarray(scales.u_scale if p.u_max is None else p.u_max, dtype=float)
-        self.actor_fit = fit_jacobian_function(nets.actor, nets.actor_net.n_weights, p.n_states, self.u_norm, N)
-        self.gradient = control_gradient_function(p, nets).map(N, "serial")
-        self.trajectory_terms = trajectory_terms_function(p)
         self.inverse_hessian, self.previous, self.steps = None, None, []
         self.explore_cycles, self.explore_below, self.explored = int(explore_cycles), float(explore_below), set()
 
@@ -191,7 +216,8 @@ class DescentCycle:
         """Every actor's control ``U`` and the bracket ``g`` of (6.13) at the visited states, each (m, E, N)."""
         learner = self.learner
         p = learner.problem
-        U, G = (np.asarray(v) for v in self.gradient(roll.x[:-1].T, learner.k, w.actor, w.critic, learner.last))
+        U, G = (np.asarray(v) for v in self.gradient(roll.x[:-1].T, learner.k, w.actor, w.critic, learner.last,
+                                                     learner.s))
         shape = (p.n_controls, p.n_modes, p.N)
         return U.reshape(shape, order="F"), G.reshape(shape, order="F")
 
@@ -254,7 +280,7 @@ class DescentCycle:
         for k, mode in enumerate(modes):
             nu = int(mode) - 1
             X[:, k], XI[xi, k], labels[nu, k] = x, 1.0, 1.0
-            u = np.asarray(self.learner.nets.actor(x, k, w.actor[:, nu])).ravel()
+            u = np.asarray(self.learner.nets.actor(x, k, w.actor[:, nu], self.learner.s)).ravel()
             x, xi = p.step(nu + 1, x, u), nu
         return X, XI, labels
 

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from sensorplan.solvers.switched.adp.problem import ModeFunctions
+from sensorplan.ocp import codegen
 from sensorplan.solvers.switched.adp.networks import MLP
+from sensorplan.solvers.switched.adp.problem import ModeFunctions
 
 # Gauss-Legendre nodes and weights on [0, 1]; 3 points integrate polynomials of degree 5 exactly.
 _GL_NODES = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
@@ -26,19 +27,13 @@ _GL_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
 def compiled(function: ca.Function, jit: bool) -> ca.Function:
-    """``function`` JIT-compiled to C (``-O1``, CasADi ``shell`` compiler) if ``jit``, else as is.
+    """``function`` generated to C and compiled (:func:`sensorplan.ocp.codegen.compiled`, cached on disk) if
+    ``jit``, else as is. The functions here take the scales as an input, so one library serves every seed."""
+    return codegen.compiled(function, max_instructions=MAX_COMPILED_INSTRUCTIONS) if jit else function
 
-    Compilation takes seconds and only changes speed (results agree to rounding);
-    if no compiler works the function is returned uncompiled.
-    """
-    if not jit:
-        return function
-    sx_in = function.sx_in()
-    try:
-        return ca.Function(function.name(), sx_in, function.call(sx_in),
-                           {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}})
-    except RuntimeError:
-        return function
+
+#: Largest per-sample function compiled (the critic fit of the sensor has ~16 000 instructions, ~10 s of gcc).
+MAX_COMPILED_INSTRUCTIONS = 40_000
 
 
 @dataclass(frozen=True)
@@ -56,14 +51,30 @@ class Scales:
     u_scale: np.ndarray
     curvature: float
 
+    def vector(self, problem: ModeFunctions) -> np.ndarray:
+        """The input ``s`` of every function built here: ``[x_scale (n), lambda_scale (n), u_scale (m),
+        1 / lambda_scale (n), actor weight]``, the weight ``1 / (h mean(u_norm^2))`` of (6.13) with ``u_norm``
+        the actor's output scale (``u_scale``, or ``u_max`` for bounded controls)."""
+        u_norm = self.u_scale if problem.u_max is None else problem.u_max
+        weight = 1.0 / (self.curvature * float(np.mean(np.square(u_norm))))
+        return np.concatenate([self.x_scale, self.lambda_scale, self.u_scale, 1.0 / self.lambda_scale, [weight]])
+
+
+def scale_symbols(problem: ModeFunctions):
+    """``s`` (SX, the layout of :meth:`Scales.vector`) and its parts ``x_scale, lambda_scale, u_scale,
+    inverse lambda_scale, actor weight``."""
+    n, m = problem.n_states, problem.n_controls
+    s = ca.SX.sym("s", 3 * n + m + 1)
+    return s, s[:n], s[n:2 * n], s[2 * n:2 * n + m], s[2 * n + m:3 * n + m], s[3 * n + m]
+
 
 @dataclass(frozen=True)
 class NetworkFunctions:
-    """Scaled networks as functions of (state, time index, weights).
+    """Scaled networks as functions of (state, time index, weights, scales ``s`` of :meth:`Scales.vector`).
 
-    critic : ``(x, k, w_lambda) -> lambda`` (n,), one critic per mode (same structure)
-    actor : ``(x, k, w_c) -> u`` (m,), one actor per mode
-    mode : ``(x, xi_onehot, k, w_a) -> logits`` (E,), the discrete actor ``NN_a``
+    critic : ``(x, k, w_lambda, s) -> lambda`` (n,), one critic per mode (same structure)
+    actor : ``(x, k, w_c, s) -> u`` (m,), one actor per mode
+    mode : ``(x, xi_onehot, k, w_a, s) -> logits`` (E,), the discrete actor ``NN_a``
     """
 
     critic_net: MLP
@@ -74,8 +85,8 @@ class NetworkFunctions:
     mode: ca.Function
 
 
-def network_functions(problem: ModeFunctions, scales: Scales, critic_hidden, actor_hidden,
-                      mode_hidden, anchored: bool = False) -> NetworkFunctions:
+def network_functions(problem: ModeFunctions, critic_hidden, actor_hidden, mode_hidden,
+                      anchored: bool = False) -> NetworkFunctions:
     """The scaled networks; ``anchored``: critic and actor outputs minus their value at ``x = 0`` (same k),
     so that ``lambda(0, k) = 0`` and ``c(0, k) = 0`` hold exactly (regulators, see :func:`origin_is_equilibrium`)."""
     n, m, E, N = problem.n_states, problem.n_controls, problem.n_modes, problem.N
@@ -85,23 +96,24 @@ def network_functions(problem: ModeFunctions, scales: Scales, critic_hidden, act
     x = ca.SX.sym("x", n)
     k = ca.SX.sym("k")
     xi = ca.SX.sym("xi", E)
-    z = ca.vertcat(x / ca.DM(scales.x_scale), k / N)
+    s, x_scale, lambda_scale, u_scale, _, _ = scale_symbols(problem)
+    z = ca.vertcat(x / x_scale, k / N)
     wl = ca.SX.sym("w_lambda", critic_net.n_weights)
     wc = ca.SX.sym("w_c", actor_net.n_weights)
     wa = ca.SX.sym("w_a", mode_net.n_weights)
     z0 = ca.vertcat(ca.DM.zeros(n), k / N)
-    lam = ca.DM(scales.lambda_scale) * (critic_net.expression(z, wl) - (critic_net.expression(z0, wl) if anchored else 0))
+    lam = lambda_scale * (critic_net.expression(z, wl) - (critic_net.expression(z0, wl) if anchored else 0))
     raw_u = actor_net.expression(z, wc) - (actor_net.expression(z0, wc) if anchored else 0)
     if problem.u_max is None:
-        u = ca.DM(scales.u_scale) * raw_u
+        u = u_scale * raw_u
     else:
         u = ca.DM(problem.u_max) * ca.tanh(raw_u)
     logits = mode_net.expression(ca.vertcat(z[:n], xi, z[n]), wa)
     return NetworkFunctions(
         critic_net, actor_net, mode_net,
-        ca.Function("critic", [x, k, wl], [lam], ["x", "k", "w"], ["lambda"]),
-        ca.Function("actor", [x, k, wc], [u], ["x", "k", "w"], ["u"]),
-        ca.Function("mode_actor", [x, xi, k, wa], [logits], ["x", "xi", "k", "w"], ["logits"]),
+        ca.Function("critic", [x, k, wl, s], [lam], ["x", "k", "w", "s"], ["lambda"]),
+        ca.Function("actor", [x, k, wc, s], [u], ["x", "k", "w", "s"], ["u"]),
+        ca.Function("mode_actor", [x, xi, k, wa, s], [logits], ["x", "xi", "k", "w", "s"], ["logits"]),
     )
 
 
@@ -123,9 +135,9 @@ def origin_is_equilibrium(problem: ModeFunctions, tol: float = 1e-12) -> bool:
     return bool(np.all(np.abs(np.asarray(values)) <= tol))
 
 
-def _next_costate(problem, nets, x_next, k_next, w_lambda, last):
+def _next_costate(problem, nets, x_next, k_next, w_lambda, last, s):
     """lambda(k+1) from the critic, or dphi/dx at k+1 = N (boundary condition (6.8))."""
-    return ca.if_else(last, terminal_gradient(problem)(x_next), nets.critic(x_next, k_next, w_lambda))
+    return ca.if_else(last, terminal_gradient(problem)(x_next), nets.critic(x_next, k_next, w_lambda, s))
 
 
 def terminal_gradient(problem: ModeFunctions) -> ca.Function:
@@ -134,19 +146,21 @@ def terminal_gradient(problem: ModeFunctions) -> ca.Function:
     return ca.Function("phi_x", [x], [ca.gradient(problem.terminal(x), x)])
 
 
-def dhp_terms_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
+def dhp_terms_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray) -> ca.Function:
     """``(x, k, W_c (n_c, E)) -> b (n, E), A (n*n, E)``: (6.7) as ``lambda = b + A' lambda(k+1)``.
 
     For each mode nu: ``b = L_x + c_x' L_u`` and ``A = f_x + f_u c_x`` (column-major),
-    with ``c = NN_c^nu`` and every Jacobian from AD.
+    with ``c = NN_c^nu`` and every Jacobian from AD. The scales (``s`` of :meth:`Scales.vector`) are
+    constants here: AD in ``x`` through ``x / x_scale`` then multiplies by the folded ``1 / x_scale``.
     """
     n, E = problem.n_states, problem.n_modes
     x = ca.SX.sym("x", n)
     k = ca.SX.sym("k")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
+    s = ca.DM(scales)
     bs, As = [], []
     for nu in range(E):
-        u = nets.actor(x, k, Wc[:, nu])
+        u = nets.actor(x, k, Wc[:, nu], s)
         # AD of L(x, c(x)) and f(x, c(x)) in x gives the total derivatives L_x + c_x' L_u, f_x + f_u c_x
         bs.append(ca.gradient(problem.stage[nu](x, u), x))
         As.append(ca.reshape(ca.jacobian(problem.dynamics[nu](x, u), x), n * n, 1))
@@ -155,7 +169,7 @@ def dhp_terms_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Fun
 
 
 def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, N_samples: int) -> ca.Function:
-    """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A) -> targets (n, S)``.
+    """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A, s) -> targets (n, S)``.
 
     The dual-heuristic target of (6.7) (the printed (6.14) is garbled; see docs/deviations.md, (6.14))
     ``lambda_target(k) = b(k) + A(k)' lambda(k+1)`` with ``lambda(k+1)`` from the
@@ -167,27 +181,30 @@ def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, N_sam
     x_next, k_next = ca.SX.sym("x_next", n), ca.SX.sym("k_next")
     next_mode, last = ca.SX.sym("next_mode", E), ca.SX.sym("last")
     b, A = ca.SX.sym("b", n), ca.SX.sym("A", n * n)
-    lam_next = sum(next_mode[e] * _next_costate(problem, nets, x_next, k_next, Wl[:, e], last) for e in range(E))
+    s = scale_symbols(problem)[0]
+    lam_next = sum(next_mode[e] * _next_costate(problem, nets, x_next, k_next, Wl[:, e], last, s) for e in range(E))
     target = b + ca.reshape(A, n, n).T @ lam_next
-    sample = ca.Function("critic_target", [Wl, x_next, k_next, next_mode, last, b, A], [target]).expand()
-    return sample.map("map", "serial", N_samples, [0], [])
+    sample = ca.Function("critic_target", [Wl, x_next, k_next, next_mode, last, b, A, s], [target]).expand()
+    return sample.map("map", "serial", N_samples, [0, 7], [])
 
 
-def critic_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: Scales,
-                             N_samples: int, jit: bool = False) -> ca.Function:
+def critic_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray, N_samples: int,
+                             jit: bool = False) -> ca.Function:
     """``(W_lambda, X, K, targets, mask (E, S)) -> (gradient (n_l, E), rms residual)``.
 
     The critic loss ``1/(2S) sum_k sum_xi mask_xi(k) |(lambda^xi(x(k), k) - target(k)) / s_lambda|^2``
     (targets held fixed) and its gradient by AD; the residual is the RMS of the
-    scaled differences over the masked terms.
+    scaled differences over the masked terms. The scales ``s`` (:meth:`Scales.vector`) are constants
+    (see :func:`dhp_terms_function`).
     """
     n, E = problem.n_states, problem.n_modes
     nl = nets.critic_net.n_weights
     Wl = ca.SX.sym("W", nl, E)
     x, k = ca.SX.sym("x", n), ca.SX.sym("k")
     target, mask = ca.SX.sym("target", n), ca.SX.sym("mask", E)
-    inv_scale = ca.DM(1.0 / scales.lambda_scale)
-    loss = sum(0.5 * mask[e] * ca.sumsqr((nets.critic(x, k, Wl[:, e]) - target) * inv_scale) for e in range(E))
+    s = ca.DM(scales)
+    inv_scale = s[2 * n + problem.n_controls:3 * n + problem.n_controls]
+    loss = sum(0.5 * mask[e] * ca.sumsqr((nets.critic(x, k, Wl[:, e], s) - target) * inv_scale) for e in range(E))
     grad = ca.reshape(ca.gradient(loss, ca.vec(Wl)), nl, E)
     sample = compiled(ca.Function("critic_sample", [Wl, x, k, target, mask], [grad, 2 * loss]).expand(), jit)
     summed = sample.map("map", "serial", N_samples, [0], [0, 1])
@@ -209,10 +226,11 @@ def _control_gradient_function(problem: ModeFunctions, nu: int) -> ca.Function:
     return ca.Function(f"G_u_{nu + 1}", [x, u, lam], [ca.gradient(q, u)])
 
 
-def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: Scales,
-                        N_samples: int, jit: bool = False) -> ca.Function:
+def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray, N_samples: int,
+                            jit: bool = False) -> ca.Function:
     """The direction of the actor rule (6.13) for every mode over the trajectory (B.2).
 
+    ``(W_c, W_lambda, X, K, last) -> gradient (n_c, E)`` (the scales ``s`` of :meth:`Scales.vector` are constants),
     ``Delta w_c^nu = -eps * gradient``, ``gradient = 1 / (S h s_u^2) sum_k (dc_nu/dw)' [L_u + f_u' lambda^nu(x^nu(k+1), k+1)]``
     with ``x^nu(k+1) = f_nu(x(k), c_nu(x(k), k))``, the critic of mode nu (or (6.8)
     at k+1 = N), and ``h`` the control curvature of :class:`Scales` (see
@@ -226,15 +244,15 @@ def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scal
     x = ca.SX.sym("x", n)
     k = ca.SX.sym("k")
     last = ca.SX.sym("last")
-    u_norm = scales.u_scale if problem.u_max is None else problem.u_max
-    weight = 1.0 / (scales.curvature * float(np.mean(np.square(u_norm))))
+    s = ca.DM(scales)
+    weight = float(scales[-1])
     obj = 0
     for nu in range(E):
-        u_fixed = nets.actor(x, k, Wct[:, nu])
+        u_fixed = nets.actor(x, k, Wct[:, nu], s)
         x_next = problem.dynamics[nu](x, u_fixed)
-        lam_next = _next_costate(problem, nets, x_next, k + 1, Wl[:, nu], last)
+        lam_next = _next_costate(problem, nets, x_next, k + 1, Wl[:, nu], last, s)
         g = _control_gradient_function(problem, nu)(x, u_fixed, lam_next)
-        obj += weight * ca.dot(g, nets.actor(x, k, Wc[:, nu]))
+        obj += weight * ca.dot(g, nets.actor(x, k, Wc[:, nu], s))
     grad = ca.reshape(ca.gradient(obj, ca.vec(Wc)), nc, E)
     sample = compiled(ca.Function("actor_sample", [Wc, Wct, Wl, x, k, last], [grad]).expand(), jit)
     summed = sample.map("map", "serial", N_samples, [0, 1, 2], [0])
@@ -249,7 +267,7 @@ def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scal
 
 
 def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
-    """``(x, k, W_c, W_lambda, last) -> H (E,), U (m, E), X_next (n, E)``: the mode criterion (6.11)-(6.12).
+    """``(x, k, W_c, W_lambda, last, s) -> H (E,), U (m, E), X_next (n, E)``: the mode criterion (6.11)-(6.12).
 
     ``H_nu = L_nu(x, u_nu) + V(x_nu(k+1)) - V(x_bar)`` with ``x_bar`` the mean of the
     candidate next states: the value difference is the line integral of the
@@ -264,40 +282,44 @@ def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.F
     last = ca.SX.sym("last")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
     Wl = ca.SX.sym("W_lambda", nets.critic_net.n_weights, E)
-    U = [nets.actor(x, k, Wc[:, nu]) for nu in range(E)]
+    s = scale_symbols(problem)[0]
+    U = [nets.actor(x, k, Wc[:, nu], s) for nu in range(E)]
     X_next = [problem.dynamics[nu](x, U[nu]) for nu in range(E)]
     x_bar = sum(X_next) / E
     H = []
     for nu in range(E):
         step = X_next[nu] - x_bar
-        dV = sum(w * ca.dot(_next_costate(problem, nets, x_bar + s * step, k + 1, Wl[:, nu], last), step)
-                 for s, w in zip(_GL_NODES, _GL_WEIGHTS))
+        dV = sum(w * ca.dot(_next_costate(problem, nets, x_bar + node * step, k + 1, Wl[:, nu], last, s), step)
+                 for node, w in zip(_GL_NODES, _GL_WEIGHTS))
         H.append(problem.stage[nu](x, U[nu]) + dV)
-    return ca.Function("hamiltonian", [x, k, Wc, Wl, last], [ca.vertcat(*H), ca.horzcat(*U), ca.horzcat(*X_next)],
-                       ["x", "k", "W_c", "W_lambda", "last"], ["H", "U", "X_next"]).expand()
+    return ca.Function("hamiltonian", [x, k, Wc, Wl, last, s],
+                       [ca.vertcat(*H), ca.horzcat(*U), ca.horzcat(*X_next)],
+                       ["x", "k", "W_c", "W_lambda", "last", "s"], ["H", "U", "X_next"]).expand()
 
 
 def policy_step_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
-    """``(x, xi_onehot, k, W_c, w_a) -> logits (E,), U (m, E), X_next (n, E)`` for simulation."""
+    """``(x, xi_onehot, k, W_c, w_a, s) -> logits (E,), U (m, E), X_next (n, E)`` for simulation."""
     n, E = problem.n_states, problem.n_modes
     x = ca.SX.sym("x", n)
     xi = ca.SX.sym("xi", E)
     k = ca.SX.sym("k")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
     wa = ca.SX.sym("w_a", nets.mode_net.n_weights)
-    U = [nets.actor(x, k, Wc[:, nu]) for nu in range(E)]
+    s = scale_symbols(problem)[0]
+    U = [nets.actor(x, k, Wc[:, nu], s) for nu in range(E)]
     X_next = [problem.dynamics[nu](x, U[nu]) for nu in range(E)]
-    return ca.Function("policy_step", [x, xi, k, Wc, wa],
-                       [nets.mode(x, xi, k, wa), ca.horzcat(*U), ca.horzcat(*X_next)]).expand()
+    return ca.Function("policy_step", [x, xi, k, Wc, wa, s],
+                       [nets.mode(x, xi, k, wa, s), ca.horzcat(*U), ca.horzcat(*X_next)]).expand()
 
 
-def regression_function(net_function: ca.Function, n_weights: int, n_in: list, n_out: int,
+def regression_function(net_function: ca.Function, n_weights: int, n_in: list, n_out: int, scales: np.ndarray,
                         output_scale, S: int, jit: bool = False) -> ca.Function:
-    """``(w, inputs..., Y) -> (loss, grad)``: ``1/(2S) sum |(net(inputs; w) - y) / scale|^2``."""
+    """``(w, inputs..., Y) -> (loss, grad)``: ``1/(2S) sum |(net(inputs; w, s) - y) / output_scale|^2`` with the
+    scales ``s`` (:meth:`Scales.vector`) and ``output_scale`` as constants."""
     w = ca.SX.sym("w", n_weights)
     ins = [ca.SX.sym(f"in{i}", d) for i, d in enumerate(n_in)]
     y = ca.SX.sym("y", n_out)
-    r = (net_function(*ins, w) - y) / ca.DM(output_scale)
+    r = (net_function(*ins, w, ca.DM(scales)) - y) / ca.DM(output_scale)
     loss = 0.5 * ca.sumsqr(r)
     sample = compiled(ca.Function("fit_sample", [w, *ins, y], [loss, ca.gradient(loss, w)]).expand(), jit)
     summed = sample.map("map", "serial", S, [0], [0, 1])
@@ -307,16 +329,19 @@ def regression_function(net_function: ca.Function, n_weights: int, n_in: list, n
     return ca.Function("fit", [w_in, *args], [loss_sum / S, grad_sum / S])
 
 
-def classifier_function(nets: NetworkFunctions, n: int, E: int, S: int, jit: bool = False) -> ca.Function:
-    """``(w_a, X, XI, K, labels) -> (loss, grad)``: mean cross-entropy of ``NN_a`` (supervised, B.2 line 10)."""
+def classifier_function(nets: NetworkFunctions, problem: ModeFunctions, S: int, jit: bool = False) -> ca.Function:
+    """``(w_a, X, XI, K, labels, s) -> (loss, grad)``: mean cross-entropy of ``NN_a`` (supervised, B.2 line 10)."""
+    n, E = problem.n_states, problem.n_modes
     w = ca.SX.sym("w", nets.mode_net.n_weights)
     x, xi, k, label = ca.SX.sym("x", n), ca.SX.sym("xi", E), ca.SX.sym("k"), ca.SX.sym("label", E)
-    logits = nets.mode(x, xi, k, w)
+    s = scale_symbols(problem)[0]
+    logits = nets.mode(x, xi, k, w, s)
     top = ca.mmax(logits)
     loss = top + ca.log(ca.sum1(ca.exp(logits - top))) - ca.dot(label, logits)
-    sample = compiled(ca.Function("ce_sample", [w, x, xi, k, label], [loss, ca.gradient(loss, w)]).expand(), jit)
-    summed = sample.map("map", "serial", S, [0], [0, 1])
+    sample = compiled(ca.Function("ce_sample", [w, x, xi, k, label, s], [loss, ca.gradient(loss, w)]).expand(), jit)
+    summed = sample.map("map", "serial", S, [0, 5], [0, 1])
     w_in = ca.MX.sym("w", nets.mode_net.n_weights)
     args = [ca.MX.sym(nm, d, S) for nm, d in (("X", n), ("XI", E), ("K", 1), ("labels", E))]
-    loss_sum, grad_sum = summed(w_in, *args)
-    return ca.Function("classifier_fit", [w_in, *args], [loss_sum / S, grad_sum / S])
+    s_in = ca.MX.sym("s", s.numel())
+    loss_sum, grad_sum = summed(w_in, *args, s_in)
+    return ca.Function("classifier_fit", [w_in, *args, s_in], [loss_sum / S, grad_sum / S])
