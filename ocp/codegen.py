@@ -45,7 +45,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction"]
+__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input",
+           "compiled_sharing_constants"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 
@@ -85,6 +86,49 @@ def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Functi
                 return function  # a broken toolchain costs speed, never results
             os.replace(partial, library)
     return ca.external(name, str(library))
+
+
+def constants_as_input(function: ca.Function) -> tuple[ca.Function, np.ndarray]:
+    """``(template, values)``: the SX ``function`` with each of its literal constants read from a last input.
+
+    ``template(*args, values)`` performs the operations of ``function(*args)`` in the same order on the same
+    numbers (the graph is rebuilt instruction by instruction), so both give the same bits; functions that
+    differ only in their constants (e.g. data-dependent scalings baked in, after CasADi folded them into
+    its derivatives) share one template and hence one compiled library.
+    """
+    inputs = function.sx_in()
+    outputs = [ca.SX.zeros(function.sparsity_out(i)) for i in range(function.n_out())]
+    work, symbols, values = {}, [], []
+    for k in range(function.n_instructions()):
+        op, args, res = function.instruction_id(k), function.instruction_input(k), function.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[res[0]] = inputs[args[0]].nz[args[1]]
+        elif op == ca.OP_OUTPUT:
+            outputs[res[0]].nz[res[1]] = work[args[0]]
+        elif op == ca.OP_CONST:
+            symbols.append(ca.SX.sym(f"c{len(symbols)}"))
+            values.append(function.instruction_constant(k))
+            work[res[0]] = symbols[-1]
+        elif len(args) == 2:
+            work[res[0]] = ca.SX.binary(op, work[args[0]], work[args[1]])
+        else:
+            work[res[0]] = ca.SX.unary(op, work[args[0]])
+    template = ca.Function(function.name(), [*inputs, ca.vertcat(*symbols)], outputs)
+    return template, np.array(values, dtype=float)
+
+
+def compiled_sharing_constants(function: ca.Function, max_instructions: int = 10_000) -> ca.Function:
+    """:func:`compiled` of the :func:`constants_as_input` template of ``function``, called with ``function``'s
+    constants: same signature and same bits as ``function``, one cached library for every set of constants."""
+    if not function.is_a("SXFunction"):
+        return function
+    template, values = constants_as_input(function)
+    library = compiled(template, max_instructions)
+    if library is template:
+        return function
+    args = function.mx_in()
+    return ca.Function(function.name(), args, library.call([*args, ca.DM(values)]),
+                       function.name_in(), function.name_out())
 
 
 class NumpyFunction:

@@ -60,11 +60,11 @@ import numpy as np
 
 from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
-    NetworkFunctions, _control_gradient_function, _next_costate, scale_symbols)
+    NetworkFunctions, _control_gradient_function, _next_costate, compiled, scale_symbols)
 
 
 def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, scales: np.ndarray, output_scale,
-                          S: int) -> ca.Function:
+                          S: int, jit: bool = False) -> ca.Function:
     """``(w, X (n, S), K (1, S)) -> Y (p, S), J' (n_weights, S p)``: scaled outputs ``net(x, k; w, s) / output_scale``
     and their weight Jacobians (column ``s p + i`` of ``J'`` is the gradient of output ``i`` at sample ``s``);
     the scales ``s`` (:meth:`~sensorplan.solvers.switched.adp.functions.Scales.vector`) are constants."""
@@ -72,7 +72,8 @@ def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, scale
     x, k = ca.SX.sym("x", n_states), ca.SX.sym("k")
     y = net(x, k, w, ca.DM(scales)) / ca.DM(output_scale)
     jac_t = ca.densify(ca.jacobian(y, w).T)
-    return ca.Function("fit_jacobian", [w, x, k], [y, jac_t]).expand().map("map", "serial", S, [0], [])
+    sample = compiled(ca.Function("fit_jacobian", [w, x, k], [y, jac_t]).expand(), jit)
+    return sample.map("map", "serial", S, [0], [])
 
 
 def levenberg_marquardt(jac_fn, w: np.ndarray, X: np.ndarray, K: np.ndarray, targets: np.ndarray,
@@ -145,9 +146,9 @@ class DescentFunctions:
         p, nets, scales = learner.problem, learner.nets, learner.scales
         u_norm = scales.u_scale if p.u_max is None else p.u_max
         self.critic_fit = NumpyFunction(fit_jacobian_function(nets.critic, nets.critic_net.n_weights, p.n_states,
-                                                              learner.s, scales.lambda_scale, p.N))
+                                                              learner.s, scales.lambda_scale, p.N, learner.options.jit))
         self.actor_fit = NumpyFunction(fit_jacobian_function(nets.actor, nets.actor_net.n_weights, p.n_states,
-                                                             learner.s, u_norm, p.N))
+                                                             learner.s, u_norm, p.N, learner.options.jit))
         shared = learner.functions
         if getattr(shared, "descent_terms", None) is None:
             shared.descent_terms = (control_gradient_function(p, nets).map(p.N, "serial"), trajectory_terms_function(p))

@@ -27,9 +27,13 @@ _GL_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
 def compiled(function: ca.Function, jit: bool) -> ca.Function:
-    """``function`` generated to C and compiled (:func:`sensorplan.ocp.codegen.compiled`, cached on disk) if
-    ``jit``, else as is. The functions here take the scales as an input, so one library serves every seed."""
-    return codegen.compiled(function, max_instructions=MAX_COMPILED_INSTRUCTIONS) if jit else function
+    """``function`` generated to C and compiled if ``jit``, else as is: same bits either way.
+
+    Through :func:`sensorplan.ocp.codegen.compiled_sharing_constants`: the scales baked into the
+    per-seed functions are read from an input of the compiled code, so one library (cached on disk)
+    serves every seed.
+    """
+    return codegen.compiled_sharing_constants(function, MAX_COMPILED_INSTRUCTIONS) if jit else function
 
 
 #: Largest per-sample function compiled (the critic fit of the sensor has ~16 000 instructions, ~10 s of gcc).

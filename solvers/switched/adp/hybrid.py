@@ -345,7 +345,8 @@ class HybridADP:
         p, nets = self.problem, self.nets
         net, mlp, scale = ((nets.actor, nets.actor_net, self.scales.u_scale) if network == "actor"
                            else (nets.critic, nets.critic_net, self.scales.lambda_scale))
-        return regression_function(net, mlp.n_weights, [p.n_states, 1], mlp.n_out, self.s, scale, n_samples)
+        return regression_function(net, mlp.n_weights, [p.n_states, 1], mlp.n_out, self.s, scale, n_samples,
+                                   self.options.jit)
 
     def training_rollouts(self, w: "Weights", roll: "Rollout") -> list:
         """The rollout from ``x0`` and ``n_rollouts - 1`` from ``x0 + delta``, ``delta ~ N(0, diag(sigma s)^2)``
