@@ -42,8 +42,8 @@ def main():
                 nets.mode_net.initial_weights(rng))
     roll = learner.simulate(w)
     X, _, _, _, _, mask = learner.critic_inputs(w, [roll])
-    targets = np.asarray(nets.critic.map(problem.N)(X, learner.k, w.critic[:, 0]))
-    single = critic_gradient_function(problem, nets, scales, 1)
+    targets = np.asarray(nets.critic.map(problem.N)(X, learner.k, w.critic[:, 0], learner.s))
+    single = critic_gradient_function(problem, nets, learner.s, 1)
 
     def vectorised():
         learner.critic_gradient(w.critic, X, learner.k, targets, mask)
@@ -57,7 +57,7 @@ def main():
           f"{t_loop * 1e3:.2f} ms, loop/vectorised = {t_loop / t_vec:.1f}")
     if args.jit:
         start = time.perf_counter()
-        jitted = critic_gradient_function(problem, nets, scales, problem.N, jit=True)
+        jitted = critic_gradient_function(problem, nets, learner.s, problem.N, jit=True)
         build = time.perf_counter() - start
         t_jit = _median_time(lambda: jitted(w.critic, X, learner.k, targets, mask), args.repeats)
         print(f"JIT: compile {build:.1f} s, update {t_jit * 1e3:.2f} ms, SX-VM/JIT = {t_vec / t_jit:.1f}")

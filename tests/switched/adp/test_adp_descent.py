@@ -23,7 +23,7 @@ def test_levenberg_marquardt_fits_the_critic_to_its_targets(sensor_learner):
     roll = learner.simulate(w)
     X, _, _, b, A, _ = learner.critic_inputs(w, [roll])
     targets = learner.backward_costates(b, A, roll.x[-1]) / learner.scales.lambda_scale[:, None]
-    before = np.sqrt(np.mean((np.asarray(learner.nets.critic.map(learner.problem.N)(X, learner.k, w.critic[:, 0]))
+    before = np.sqrt(np.mean((np.asarray(learner.nets.critic.map(learner.problem.N)(X, learner.k, w.critic[:, 0], learner.s))
                               / learner.scales.lambda_scale[:, None] - targets) ** 2))
     _, after = levenberg_marquardt(cycle.critic_fit, w.critic[:, 0].copy(), X, learner.k, targets)
     assert after < 1e-3 * before

@@ -53,15 +53,15 @@ def test_scaled_network_derivatives_match_finite_differences(lq_learner):
     x, k = ca.SX.sym("x", 2), ca.SX.sym("k")
     for fun, weights in ((nets.actor, w.actor[:, 0]), (nets.critic, w.critic[:, 1])):
         wsym = ca.SX.sym("w", len(weights))
-        y = fun(x, k, wsym)
+        y = fun(x, k, wsym, learner.s)
         jac = ca.Function("jacobians", [x, k, wsym], [ca.jacobian(y, x), ca.jacobian(y, wsym)])
         for _ in range(3):
             x0, k0 = rng.uniform(-0.6, 0.6, 2), float(rng.integers(0, 20))
             J_x, J_w = (np.asarray(v) for v in jac(x0, k0, weights))
             scale = max(np.abs(J_x).max(), 1.0)
-            np.testing.assert_allclose(J_x, _central_jacobian(lambda xx: fun(xx, k0, weights), x0),
+            np.testing.assert_allclose(J_x, _central_jacobian(lambda xx: fun(xx, k0, weights, learner.s), x0),
                                        rtol=1e-5, atol=1e-7 * scale)
-            np.testing.assert_allclose(J_w, _central_jacobian(lambda ww: fun(x0, k0, ww), weights, 1e-6),
+            np.testing.assert_allclose(J_w, _central_jacobian(lambda ww: fun(x0, k0, ww, learner.s), weights, 1e-6),
                                        rtol=1e-5, atol=1e-7 * max(np.abs(J_w).max(), 1.0))
 
 
@@ -70,11 +70,11 @@ def test_dhp_terms_are_total_derivatives(lq_learner):
     lq, learner, w = lq_learner
     p = learner.problem
     x0, k0 = np.array([0.3, -0.2]), 4.0
-    f_single = dhp_terms_function(p, learner.nets)
+    f_single = dhp_terms_function(p, learner.nets, learner.s)
     b, A = (np.asarray(v) for v in f_single(x0, k0, w.actor))
     for nu in range(2):
-        L = lambda x: p.stage[nu](x, learner.nets.actor(x, k0, w.actor[:, nu]))
-        f = lambda x: p.dynamics[nu](x, learner.nets.actor(x, k0, w.actor[:, nu]))
+        L = lambda x: p.stage[nu](x, learner.nets.actor(x, k0, w.actor[:, nu], learner.s))
+        f = lambda x: p.dynamics[nu](x, learner.nets.actor(x, k0, w.actor[:, nu], learner.s))
         np.testing.assert_allclose(b[:, nu], _central_jacobian(L, x0).ravel(), rtol=1e-6)
         np.testing.assert_allclose(A[:, nu].reshape(2, 2, order="F"), _central_jacobian(f, x0), rtol=1e-6,
                                    atol=1e-9)
@@ -93,7 +93,7 @@ def test_backward_costates_solve_the_dhp_recurrence(lq_learner):
     def cost_to_go(x0):
         X, cost = np.asarray(x0, float), 0.0
         for k, mode in enumerate(roll.modes):
-            u = np.asarray(learner.nets.actor(X, k, w.actor[:, mode - 1])).ravel()
+            u = np.asarray(learner.nets.actor(X, k, w.actor[:, mode - 1], learner.s)).ravel()
             cost += float(learner.problem.stage[mode - 1](X, u))
             X = learner.problem.step(mode, X, u)
         return cost + float(learner.problem.terminal(X))
@@ -134,11 +134,11 @@ def test_anchored_networks_vanish_at_the_origin_of_a_regulator(lq_learner):
     rng = np.random.default_rng(4)
     for k in (0.0, 7.0, 19.0):
         wl, wc = learner.nets.critic_net.initial_weights(rng), learner.nets.actor_net.initial_weights(rng)
-        np.testing.assert_array_equal(np.asarray(learner.nets.critic(np.zeros(2), k, wl)).ravel(), 0.0)
-        np.testing.assert_array_equal(np.asarray(learner.nets.actor(np.zeros(2), k, wc)).ravel(), 0.0)
-        assert np.abs(np.asarray(learner.nets.critic(np.array([0.1, -0.2]), k, wl))).max() > 0
+        np.testing.assert_array_equal(np.asarray(learner.nets.critic(np.zeros(2), k, wl, learner.s)).ravel(), 0.0)
+        np.testing.assert_array_equal(np.asarray(learner.nets.actor(np.zeros(2), k, wc, learner.s)).ravel(), 0.0)
+        assert np.abs(np.asarray(learner.nets.critic(np.array([0.1, -0.2]), k, wl, learner.s))).max() > 0
     plain = HybridADP(learner.problem, ADPOptions(**SMALL, anchor="none"), learner.scales)
-    assert np.abs(np.asarray(plain.nets.critic(np.zeros(2), 3.0, w.critic[:, 0]))).max() > 0
+    assert np.abs(np.asarray(plain.nets.critic(np.zeros(2), 3.0, w.critic[:, 0], plain.s))).max() > 0
 
 
 def test_relative_critic_weights_normalise_the_costate_errors(lq_learner):

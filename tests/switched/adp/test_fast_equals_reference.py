@@ -1,0 +1,99 @@
+"""The fast hybrid ADP learner gives the same bits as its slow reference (``reference_adp.py``).
+
+Fast: the scale-free functions built once per process with the scales as an input, the
+per-seed functions compiled with their baked scales read from an input (one cached library
+for every seed), the Levenberg-Marquardt Jacobians evaluated into numpy through CasADi's
+buffers. Reference: every function rebuilt per learner, evaluated by the virtual machine.
+"""
+import dataclasses
+import importlib.util
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from sensorplan.models.switched import chapter6_example
+from sensorplan.models.switched_nonlinear import SwitchedSensor
+from sensorplan.ocp.codegen import NumpyFunction, constants_as_input
+from sensorplan.solvers.switched.adp.hybrid import ADPOptions, hybrid_adp, preset
+
+SMALL = dict(critic_hidden=(8, 8), actor_hidden=(5, 5), mode_hidden=(4,), n_init_samples=30, init_iterations=40,
+             classifier_iterations=30, T=30, M=10, max_cycles=3, tol=0.0)
+SENSOR = dict(critic_hidden=(8, 8), actor_hidden=(6, 6), mode_hidden=(4,), n_init_samples=30, init_iterations=40,
+              classifier_iterations=30, init="constant", init_control=(0.5, 0.0), max_cycles=3, tol=0.0)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    path = Path(__file__).with_name("reference_adp.py")
+    spec = importlib.util.spec_from_file_location("switched_reference_adp", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _assert_same_run(fast, slow):
+    assert [h.as_dict() for h in fast.history] == [h.as_dict() for h in slow.history]
+    for part in ("critic", "actor", "mode"):
+        np.testing.assert_array_equal(getattr(fast.weights, part), getattr(slow.weights, part))
+    np.testing.assert_array_equal(fast.rollout.x, slow.rollout.x)
+
+
+@pytest.mark.parametrize("variant", ["default", "dissertation"])
+def test_appendix_b_cycle_equals_the_reference(reference, variant):
+    options = ADPOptions(**{**preset(variant).__dict__, **SMALL})
+    lq = chapter6_example(N=12)
+    for seed in (1, 2):  # the second seed reuses the first one's shared functions
+        fast = hybrid_adp(lq, options, seed=seed)
+        slow = reference.hybrid_adp(lq, reference.ADPOptions(**options.__dict__), seed=seed)
+        _assert_same_run(fast, slow)
+
+
+def test_descent_cycle_equals_the_reference(reference):
+    options = preset("descent", **SENSOR)
+    sensor = SwitchedSensor(N=6, dt=0.5)
+    fast = hybrid_adp(sensor, options, seed=4)
+    slow = reference.hybrid_adp(sensor, reference.ADPOptions(**options.__dict__), seed=4)
+    _assert_same_run(fast, slow)
+
+
+def test_compiled_learner_equals_the_reference(reference, monkeypatch, tmp_path):
+    """``jit``: the functions compiled (C compiler, cached in a fresh folder) give the virtual machine's bits."""
+    monkeypatch.setenv("SENSORPLAN_COMPILE", "1")
+    monkeypatch.setenv("SENSORPLAN_CACHE", str(tmp_path))
+    options = dataclasses.replace(preset("descent", **SENSOR), jit=True, max_cycles=2)
+    sensor = SwitchedSensor(N=6, dt=0.5)
+    fast = hybrid_adp(sensor, options, seed=5)
+    slow = reference.hybrid_adp(sensor, reference.ADPOptions(**{**options.__dict__, "jit": False}), seed=5)
+    _assert_same_run(fast, slow)
+
+
+def test_constants_as_input_keeps_the_bits_and_shares_the_template():
+    x, w = ca.SX.sym("x", 2), ca.SX.sym("w", 2)
+
+    def baked(scale):
+        y = ca.tanh(ca.dot(w, x / ca.DM(scale))) * ca.DM(scale[0])
+        return ca.Function("f", [x, w], [ca.gradient(0.5 * (y / ca.DM(scale[1])) ** 2, w)])
+
+    templates = []
+    for scale in (np.array([0.7, 3.3]), np.array([1.9, 0.4])):
+        f = baked(scale)
+        template, values = constants_as_input(f)
+        args = (np.array([0.3, -1.2]), np.array([2.0, 0.5]))
+        assert np.array_equal(np.asarray(template(*args, values)), np.asarray(f(*args)))
+        templates.append(template.serialize())
+    assert templates[0] == templates[1]
+
+
+def test_numpy_function_returns_the_call_outputs():
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("f", [x, ca.SX.sym("unused")], [ca.sin(x) @ x.T, ca.sumsqr(x)])
+    args = (np.array([0.1, 2.0, -3.0]), 1.0)
+    fast = NumpyFunction(f)(*args)
+    for mine, theirs in zip(fast, f(*args)):
+        np.testing.assert_array_equal(mine, theirs.full())
+    with pytest.raises(ValueError, match="input 0"):
+        NumpyFunction(f)(np.zeros(2), 1.0)
