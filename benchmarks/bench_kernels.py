@@ -99,7 +99,86 @@ def bench_team(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
-BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team}
+def load_adp_reference():
+    """The pre-speed-work hybrid ADP learner (its dataclasses need their module registered)."""
+    import sys
+
+    spec = importlib.util.spec_from_file_location("switched_reference_adp", TESTS / "switched" / "adp" / "reference_adp.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _same_adp_run(fast, slow) -> bool:
+    return ([h.as_dict() for h in fast.history] == [h.as_dict() for h in slow.history]
+            and all(np.array_equal(getattr(fast.weights, part), getattr(slow.weights, part))
+                    for part in ("critic", "actor", "mode")))
+
+
+def bench_adp_chapter6(repeats: int) -> dict:
+    """hybrid-adp's chapter-6 row (default variant, N = 100, critic 2 x 30, compiled), 2 cycles: per-row cost
+    with the functions shared by seeds (after the first row) vs rebuilt and JIT-compiled for each row."""
+    from sensorplan.models.switched import chapter6_example
+    from sensorplan.solvers.switched.adp.hybrid import hybrid_adp
+    from sensorplan.studies.catalog.hybrid_adp import options_for
+
+    reference = load_adp_reference()
+    options = dataclasses.replace(options_for({"horizon": 100, "variant": "default", "learning_rate": 5e-2,
+                                               "critic_width": 30}), max_cycles=2)
+    lq = chapter6_example(N=100)
+    hybrid_adp(lq, options, seed=0)  # the per-process build (and compile, if not cached on disk)
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: hybrid_adp(lq, options, seed=3),
+        lambda: reference.hybrid_adp(lq, reference.ADPOptions(**options.__dict__), seed=3), repeats)
+    assert _same_adp_run(fast, slow), "the fast learner left the reference"
+    return {"kernel": "hybrid ADP chapter-6 row", "size": "N=100, 2 cycles, T=400, M=100", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_adp_sensor(repeats: int) -> dict:
+    """hybrid-adp's sensor row (descent cycle, N = 20, full-size networks), 2 cycles."""
+    from sensorplan.models.switched_nonlinear import SwitchedSensor
+    from sensorplan.solvers.switched.adp.hybrid import hybrid_adp, preset
+
+    reference = load_adp_reference()
+    options = preset("descent", init="constant", init_control=(0.5, 0.0), max_cycles=2, tol=0.0, jit=True)
+    sensor = SwitchedSensor()
+    hybrid_adp(sensor, options, seed=0)
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: hybrid_adp(sensor, options, seed=3),
+        lambda: reference.hybrid_adp(sensor, reference.ADPOptions(**{**options.__dict__, "jit": False}), seed=3),
+        repeats)
+    assert _same_adp_run(fast, slow), "the fast descent cycle left the reference"
+    return {"kernel": "hybrid ADP sensor row", "size": "N=20, 2 descent cycles", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_adp_jacobian(repeats: int) -> dict:
+    """The Levenberg-Marquardt critic Jacobian of the sensor row (1203 weights x 60 residuals), 200 evaluations:
+    compiled, evaluated into numpy buffers vs the virtual machine through DM."""
+    from sensorplan.models.switched_nonlinear import SwitchedSensor
+    from sensorplan.solvers.switched.adp.descent import DescentCycle
+    from sensorplan.solvers.switched.adp.hybrid import initialise, preset
+
+    reference = load_adp_reference()
+    options = preset("descent", init="constant", init_control=(0.5, 0.0), jit=True)
+    learner, w = initialise(SwitchedSensor(), options, seed=3)
+    fast_fit = DescentCycle(learner).critic_fit
+    slow_learner = reference.HybridADP(learner.problem, reference.ADPOptions(**{**options.__dict__, "jit": False}),
+                                       learner.scales)
+    slow_fit = reference.DescentCycle(slow_learner).critic_fit
+    X = np.random.default_rng(0).uniform(-2, 2, (3, 20))
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: [fast_fit(w.critic[:, 0], X, learner.k) for _ in range(200)][-1],
+        lambda: [[v.full() for v in slow_fit(w.critic[:, 0], X, learner.k)] for _ in range(200)][-1], repeats)
+    assert all(np.array_equal(a, b) for a, b in zip(fast, slow))
+    return {"kernel": "hybrid ADP LM Jacobian", "size": "1203 x 60, 200 calls", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp, "simulate": bench_simulate, "team": bench_team, "adp-jacobian": bench_adp_jacobian,
+           "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6}
 
 
 def main(argv=None) -> None:

@@ -45,8 +45,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input",
-           "compiled_sharing_constants"]
+__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 
@@ -115,20 +114,6 @@ def constants_as_input(function: ca.Function) -> tuple[ca.Function, np.ndarray]:
             work[res[0]] = ca.SX.unary(op, work[args[0]])
     template = ca.Function(function.name(), [*inputs, ca.vertcat(*symbols)], outputs)
     return template, np.array(values, dtype=float)
-
-
-def compiled_sharing_constants(function: ca.Function, max_instructions: int = 10_000) -> ca.Function:
-    """:func:`compiled` of the :func:`constants_as_input` template of ``function``, called with ``function``'s
-    constants: same signature and same bits as ``function``, one cached library for every set of constants."""
-    if not function.is_a("SXFunction"):
-        return function
-    template, values = constants_as_input(function)
-    library = compiled(template, max_instructions)
-    if library is template:
-        return function
-    args = function.mx_in()
-    return ca.Function(function.name(), args, library.call([*args, ca.DM(values)]),
-                       function.name_in(), function.name_out())
 
 
 class NumpyFunction:

@@ -5,7 +5,7 @@ from .descent import (
     fit_jacobian_function, levenberg_marquardt, control_gradient_function,
     trajectory_terms_function, DescentCycle, DescentFunctions)
 from .functions import (
-    compiled, Scales, scale_symbols, NetworkFunctions, network_functions, origin_is_equilibrium,
+    mapped, Scales, scale_symbols, NetworkFunctions, network_functions, origin_is_equilibrium,
     terminal_gradient, dhp_terms_function, critic_target_function, critic_gradient_function,
     actor_gradient_function, hamiltonian_function, policy_step_function,
     regression_function, classifier_function)
@@ -18,7 +18,7 @@ from .problem import ModeFunctions, mode_functions
 
 __all__ = [
     'fit_jacobian_function', 'levenberg_marquardt', 'control_gradient_function',
-    'trajectory_terms_function', 'DescentCycle', 'DescentFunctions', 'compiled', 'Scales',
+    'trajectory_terms_function', 'DescentCycle', 'DescentFunctions', 'mapped', 'Scales',
     'scale_symbols', 'NetworkFunctions',
     'network_functions', 'origin_is_equilibrium', 'terminal_gradient', 'dhp_terms_function',
     'critic_target_function', 'critic_gradient_function', 'actor_gradient_function',

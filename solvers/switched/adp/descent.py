@@ -60,7 +60,7 @@ import numpy as np
 
 from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
-    NetworkFunctions, _control_gradient_function, _next_costate, compiled, scale_symbols)
+    NetworkFunctions, _control_gradient_function, _next_costate, mapped, scale_symbols)
 
 
 def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, scales: np.ndarray, output_scale,
@@ -72,8 +72,7 @@ def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, scale
     x, k = ca.SX.sym("x", n_states), ca.SX.sym("k")
     y = net(x, k, w, ca.DM(scales)) / ca.DM(output_scale)
     jac_t = ca.densify(ca.jacobian(y, w).T)
-    sample = compiled(ca.Function("fit_jacobian", [w, x, k], [y, jac_t]).expand(), jit)
-    return sample.map("map", "serial", S, [0], [])
+    return mapped(ca.Function("fit_jacobian", [w, x, k], [y, jac_t]).expand(), S, [0], [], jit)
 
 
 def levenberg_marquardt(jac_fn, w: np.ndarray, X: np.ndarray, K: np.ndarray, targets: np.ndarray,

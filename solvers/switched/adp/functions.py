@@ -26,14 +26,21 @@ _GL_NODES = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GL_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
-def compiled(function: ca.Function, jit: bool) -> ca.Function:
-    """``function`` generated to C and compiled if ``jit``, else as is: same bits either way.
+def mapped(sample: ca.Function, n: int, reduce_in: list, reduce_out: list, jit: bool) -> ca.Function:
+    """``sample.map("map", "serial", n, reduce_in, reduce_out)``, generated to C and compiled if ``jit``: same bits.
 
-    Through :func:`sensorplan.ocp.codegen.compiled_sharing_constants`: the scales baked into the
-    per-seed functions are read from an input of the compiled code, so one library (cached on disk)
-    serves every seed.
+    Compiled through :func:`sensorplan.ocp.codegen.constants_as_input`: the scales baked into the per-seed
+    functions are read from an input of the compiled code (passed once per call of the map), so one
+    library, cached on disk, serves every seed.
     """
-    return codegen.compiled_sharing_constants(function, MAX_COMPILED_INSTRUCTIONS) if jit else function
+    if jit and sample.is_a("SXFunction"):
+        template, values = codegen.constants_as_input(sample)
+        library = codegen.compiled(template, MAX_COMPILED_INSTRUCTIONS)
+        if library is not template:
+            loop = library.map("map", "serial", n, [*reduce_in, sample.n_in()], reduce_out)
+            args = loop.mx_in()[:-1]
+            return ca.Function(f"map{n}_{sample.name()}", args, loop.call([*args, ca.DM(values)]))
+    return sample.map("map", "serial", n, reduce_in, reduce_out)
 
 
 #: Largest per-sample function compiled (the critic fit of the sensor has ~16 000 instructions, ~10 s of gcc).
@@ -210,8 +217,8 @@ def critic_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, sca
     inv_scale = s[2 * n + problem.n_controls:3 * n + problem.n_controls]
     loss = sum(0.5 * mask[e] * ca.sumsqr((nets.critic(x, k, Wl[:, e], s) - target) * inv_scale) for e in range(E))
     grad = ca.reshape(ca.gradient(loss, ca.vec(Wl)), nl, E)
-    sample = compiled(ca.Function("critic_sample", [Wl, x, k, target, mask], [grad, 2 * loss]).expand(), jit)
-    summed = sample.map("map", "serial", N_samples, [0], [0, 1])
+    sample = ca.Function("critic_sample", [Wl, x, k, target, mask], [grad, 2 * loss]).expand()
+    summed = mapped(sample, N_samples, [0], [0, 1], jit)
     W_in = ca.MX.sym("W", nl, E)
     X, K = ca.MX.sym("X", n, N_samples), ca.MX.sym("K", 1, N_samples)
     T, Mask = ca.MX.sym("targets", n, N_samples), ca.MX.sym("mask", E, N_samples)
@@ -258,8 +265,8 @@ def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scal
         g = _control_gradient_function(problem, nu)(x, u_fixed, lam_next)
         obj += weight * ca.dot(g, nets.actor(x, k, Wc[:, nu], s))
     grad = ca.reshape(ca.gradient(obj, ca.vec(Wc)), nc, E)
-    sample = compiled(ca.Function("actor_sample", [Wc, Wct, Wl, x, k, last], [grad]).expand(), jit)
-    summed = sample.map("map", "serial", N_samples, [0, 1, 2], [0])
+    sample = ca.Function("actor_sample", [Wc, Wct, Wl, x, k, last], [grad]).expand()
+    summed = mapped(sample, N_samples, [0, 1, 2], [0], jit)
     Wc_in = ca.MX.sym("W_c", nc, E)
     Wl_in = ca.MX.sym("W_lambda", nl, E)
     X = ca.MX.sym("X", n, N_samples)
@@ -325,8 +332,8 @@ def regression_function(net_function: ca.Function, n_weights: int, n_in: list, n
     y = ca.SX.sym("y", n_out)
     r = (net_function(*ins, w, ca.DM(scales)) - y) / ca.DM(output_scale)
     loss = 0.5 * ca.sumsqr(r)
-    sample = compiled(ca.Function("fit_sample", [w, *ins, y], [loss, ca.gradient(loss, w)]).expand(), jit)
-    summed = sample.map("map", "serial", S, [0], [0, 1])
+    sample = ca.Function("fit_sample", [w, *ins, y], [loss, ca.gradient(loss, w)]).expand()
+    summed = mapped(sample, S, [0], [0, 1], jit)
     w_in = ca.MX.sym("w", n_weights)
     args = [ca.MX.sym(f"in{i}", d, S) for i, d in enumerate([*n_in, n_out])]
     loss_sum, grad_sum = summed(w_in, *args)
@@ -342,8 +349,8 @@ def classifier_function(nets: NetworkFunctions, problem: ModeFunctions, S: int, 
     logits = nets.mode(x, xi, k, w, s)
     top = ca.mmax(logits)
     loss = top + ca.log(ca.sum1(ca.exp(logits - top))) - ca.dot(label, logits)
-    sample = compiled(ca.Function("ce_sample", [w, x, xi, k, label, s], [loss, ca.gradient(loss, w)]).expand(), jit)
-    summed = sample.map("map", "serial", S, [0, 5], [0, 1])
+    sample = ca.Function("ce_sample", [w, x, xi, k, label, s], [loss, ca.gradient(loss, w)]).expand()
+    summed = mapped(sample, S, [0, 5], [0, 1], jit)
     w_in = ca.MX.sym("w", nets.mode_net.n_weights)
     args = [ca.MX.sym(nm, d, S) for nm, d in (("X", n), ("XI", E), ("K", 1), ("labels", E))]
     s_in = ca.MX.sym("s", s.numel())
