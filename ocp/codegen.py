@@ -60,8 +60,12 @@ def _compiler() -> str | None:
     return shutil.which(command[0]) if command else None
 
 
-def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Function:
-    """``function`` as a compiled external of the same signature (or ``function`` itself, see above)."""
+def compiled(function: ca.Function, max_instructions: int = 10_000, flags: tuple = FLAGS) -> ca.Function:
+    """``function`` as a compiled external of the same signature (or ``function`` itself, see above).
+
+    ``flags``: the compiler flags (e.g. ``-O2`` for a function evaluated millions of times); they must keep
+    ``-ffp-contract=off`` and leave out ``-ffast-math`` so that the results stay the virtual machine's.
+    """
     compiler = _compiler()
     if compiler is None or not function.is_a("SXFunction"):  # e.g. already compiled
         return function
@@ -73,12 +77,12 @@ def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Functi
         generator.add(function)
         generator.generate(scratch + os.sep)
         source = Path(scratch, f"{name}.c").read_text()
-        key = hashlib.sha256("\n".join([ca.__version__, compiler, *FLAGS, source]).encode()).hexdigest()[:20]
+        key = hashlib.sha256("\n".join([ca.__version__, compiler, *flags, source]).encode()).hexdigest()[:20]
         library = cache_dir() / f"{name}_{key}.so"
         if not library.is_file():
             library.parent.mkdir(parents=True, exist_ok=True)
             partial = library.with_name(f"{library.name}.{os.getpid()}.tmp")
-            result = subprocess.run([compiler, *FLAGS, "-o", str(partial), str(Path(scratch, f"{name}.c"))],
+            result = subprocess.run([compiler, *flags, "-o", str(partial), str(Path(scratch, f"{name}.c"))],
                                     capture_output=True, text=True)
             if result.returncode != 0:
                 partial.unlink(missing_ok=True)
@@ -119,8 +123,8 @@ def constants_as_input(function: ca.Function) -> tuple[ca.Function, np.ndarray]:
 class NumpyFunction:
     """A CasADi function of dense inputs evaluated into numpy arrays through its buffer interface.
 
-    ``NumpyFunction(f)(*args)`` returns the outputs of ``f(*args)`` as (rows, cols) float arrays (column-major
-    views of fresh buffers) without the ``DM`` conversions of a plain call, which cost more than evaluating
+    ``NumpyFunction(f)(*args)`` returns the outputs of ``f(*args)`` as C-ordered (rows, cols) float arrays,
+    as ``DM.full()`` does (a list, or the array of a single output, as a call returns), without the ``DM`` conversions of a plain call, which cost more than evaluating
     ``f`` for large outputs (a Jacobian of 70 000 entries: ~10x). The arithmetic is that of ``f``.
     """
 
@@ -129,8 +133,8 @@ class NumpyFunction:
             if not function.sparsity_in(i).is_dense():
                 raise ValueError(f"{function.name()}: input {i} is sparse")
         if not all(function.sparsity_out(i).is_dense() for i in range(function.n_out())):
-            function = ca.Function(function.name(), function.mx_in(),
-                                   [ca.densify(out) for out in function.call(function.mx_in())])
+            args = function.mx_in()
+            function = ca.Function(function.name(), args, [ca.densify(out) for out in function.call(args)])
         self.function = function
         self._buffer, self._evaluate = function.buffer()
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
@@ -146,7 +150,8 @@ class NumpyFunction:
         for i, value in enumerate(outputs):
             self._buffer.set_res(i, memoryview(value))
         self._evaluate()
-        return [value.reshape(shape, order="F") for value, shape in zip(outputs, self._shapes)]
+        results = [np.ascontiguousarray(value.reshape(shape, order="F")) for value, shape in zip(outputs, self._shapes)]
+        return results[0] if len(results) == 1 else results
 
 
 # ---------------------------------------------------------------------- whole NLPs

@@ -11,7 +11,7 @@ from .functions import (
     regression_function, classifier_function)
 from .hybrid import (
     ADPOptions, preset, Weights, Rollout, CycleRecord, ADPResult, HybridADP,
-    LearnerFunctions, learner_functions, structure_key, GradientDescent, Adam, make_optimiser, initial_policy, initialise, hybrid_adp,
+    GradientDescent, Adam, make_optimiser, initial_policy, initialise, hybrid_adp,
     solve_switched_lq_adp)
 from .networks import MLP
 from .problem import ModeFunctions, mode_functions
@@ -24,8 +24,7 @@ __all__ = [
     'critic_target_function', 'critic_gradient_function', 'actor_gradient_function',
     'hamiltonian_function', 'policy_step_function', 'regression_function',
     'classifier_function', 'ADPOptions', 'preset', 'Weights', 'Rollout', 'CycleRecord',
-    'ADPResult', 'HybridADP', 'LearnerFunctions', 'learner_functions', 'structure_key',
-    'GradientDescent', 'Adam', 'make_optimiser', 'initial_policy',
+    'ADPResult', 'HybridADP', 'GradientDescent', 'Adam', 'make_optimiser', 'initial_policy',
     'initialise', 'hybrid_adp', 'solve_switched_lq_adp', 'MLP',
     'ModeFunctions', 'mode_functions'
 ]

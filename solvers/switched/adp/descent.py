@@ -60,7 +60,7 @@ import numpy as np
 
 from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
-    NetworkFunctions, _control_gradient_function, _next_costate, mapped, scale_symbols)
+    NetworkFunctions, _control_gradient_function, _next_costate, mapped)
 
 
 def fit_jacobian_function(net: ca.Function, n_weights: int, n_states: int, scales: np.ndarray, output_scale,
@@ -108,21 +108,21 @@ def levenberg_marquardt(jac_fn, w: np.ndarray, X: np.ndarray, K: np.ndarray, tar
     return w, float(np.sqrt(np.mean(r ** 2)))
 
 
-def control_gradient_function(problem, nets: NetworkFunctions) -> ca.Function:
+def control_gradient_function(problem, nets: NetworkFunctions, scales: np.ndarray) -> ca.Function:
     """``(x, k, W_c, W_lambda, last) -> U (m, E), G (m, E)``: each actor's control at ``x`` and the
     bracket of (6.13) ``L_u + f_u' lambda^nu(f_nu(x, u), k+1)`` (or ``dphi/dx`` at ``k+1 = N``, (6.8))."""
     n, E = problem.n_states, problem.n_modes
     x, k, last = ca.SX.sym("x", n), ca.SX.sym("k"), ca.SX.sym("last")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
     Wl = ca.SX.sym("W_lambda", nets.critic_net.n_weights, E)
-    s = scale_symbols(problem)[0]
+    s = ca.DM(scales)
     U, G = [], []
     for nu in range(E):
         u = nets.actor(x, k, Wc[:, nu], s)
         lam = _next_costate(problem, nets, problem.dynamics[nu](x, u), k + 1, Wl[:, nu], last, s)
         U.append(u)
         G.append(_control_gradient_function(problem, nu)(x, u, lam))
-    return ca.Function("control_gradient", [x, k, Wc, Wl, last, s], [ca.horzcat(*U), ca.horzcat(*G)]).expand()
+    return ca.Function("control_gradient", [x, k, Wc, Wl, last], [ca.horzcat(*U), ca.horzcat(*G)]).expand()
 
 
 def trajectory_terms_function(problem) -> ca.Function:
@@ -137,9 +137,8 @@ def trajectory_terms_function(problem) -> ca.Function:
 
 
 class DescentFunctions:
-    """The functions of the descent cycle of one learner, shared by its exploration branches: the fits
-    (scales as constants, evaluated into numpy by :class:`~sensorplan.ocp.codegen.NumpyFunction`) and, shared
-    by every seed, the control gradients and trajectory terms of its ``LearnerFunctions``."""
+    """The functions of the descent cycle of one learner, shared by its exploration branches; the fits are
+    evaluated into numpy by :class:`~sensorplan.ocp.codegen.NumpyFunction`."""
 
     def __init__(self, learner):
         p, nets, scales = learner.problem, learner.nets, learner.scales
@@ -148,10 +147,8 @@ class DescentFunctions:
                                                               learner.s, scales.lambda_scale, p.N, learner.options.jit))
         self.actor_fit = NumpyFunction(fit_jacobian_function(nets.actor, nets.actor_net.n_weights, p.n_states,
                                                              learner.s, u_norm, p.N, learner.options.jit))
-        shared = learner.functions
-        if getattr(shared, "descent_terms", None) is None:
-            shared.descent_terms = (control_gradient_function(p, nets).map(p.N, "serial"), trajectory_terms_function(p))
-        self.gradient, self.trajectory_terms = shared.descent_terms
+        self.gradient = control_gradient_function(p, nets, learner.s).map(p.N, "serial")
+        self.trajectory_terms = trajectory_terms_function(p)
 
 
 class DescentCycle:
@@ -216,8 +213,7 @@ class DescentCycle:
         """Every actor's control ``U`` and the bracket ``g`` of (6.13) at the visited states, each (m, E, N)."""
         learner = self.learner
         p = learner.problem
-        U, G = (np.asarray(v) for v in self.gradient(roll.x[:-1].T, learner.k, w.actor, w.critic, learner.last,
-                                                     learner.s))
+        U, G = (np.asarray(v) for v in self.gradient(roll.x[:-1].T, learner.k, w.actor, w.critic, learner.last))
         shape = (p.n_controls, p.n_modes, p.N)
         return U.reshape(shape, order="F"), G.reshape(shape, order="F")
 

@@ -35,7 +35,7 @@ def mapped(sample: ca.Function, n: int, reduce_in: list, reduce_out: list, jit: 
     """
     if jit and sample.is_a("SXFunction"):
         template, values = codegen.constants_as_input(sample)
-        library = codegen.compiled(template, MAX_COMPILED_INSTRUCTIONS)
+        library = codegen.compiled(template, MAX_COMPILED_INSTRUCTIONS, COMPILER_FLAGS)
         if library is not template:
             loop = library.map("map", "serial", n, [*reduce_in, sample.n_in()], reduce_out)
             args = loop.mx_in()[:-1]
@@ -43,6 +43,8 @@ def mapped(sample: ca.Function, n: int, reduce_in: list, reduce_out: list, jit: 
     return sample.map("map", "serial", n, reduce_in, reduce_out)
 
 
+#: -O2: ~25% faster than -O1 on the critic update (evaluated ~4000 times per run), compiled once per machine.
+COMPILER_FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 #: Largest per-sample function compiled (the critic fit of the sensor has ~16 000 instructions, ~10 s of gcc).
 MAX_COMPILED_INSTRUCTIONS = 40_000
 
@@ -179,8 +181,9 @@ def dhp_terms_function(problem: ModeFunctions, nets: NetworkFunctions, scales: n
                        ["x", "k", "W_c"], ["b", "A"]).expand()
 
 
-def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, N_samples: int) -> ca.Function:
-    """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A, s) -> targets (n, S)``.
+def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray,
+                           N_samples: int) -> ca.Function:
+    """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A) -> targets (n, S)``.
 
     The dual-heuristic target of (6.7) (the printed (6.14) is garbled; see docs/deviations.md, (6.14))
     ``lambda_target(k) = b(k) + A(k)' lambda(k+1)`` with ``lambda(k+1)`` from the
@@ -192,11 +195,11 @@ def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, N_sam
     x_next, k_next = ca.SX.sym("x_next", n), ca.SX.sym("k_next")
     next_mode, last = ca.SX.sym("next_mode", E), ca.SX.sym("last")
     b, A = ca.SX.sym("b", n), ca.SX.sym("A", n * n)
-    s = scale_symbols(problem)[0]
+    s = ca.DM(scales)
     lam_next = sum(next_mode[e] * _next_costate(problem, nets, x_next, k_next, Wl[:, e], last, s) for e in range(E))
     target = b + ca.reshape(A, n, n).T @ lam_next
-    sample = ca.Function("critic_target", [Wl, x_next, k_next, next_mode, last, b, A, s], [target]).expand()
-    return sample.map("map", "serial", N_samples, [0, 7], [])
+    sample = ca.Function("critic_target", [Wl, x_next, k_next, next_mode, last, b, A], [target]).expand()
+    return sample.map("map", "serial", N_samples, [0], [])
 
 
 def critic_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray, N_samples: int,
@@ -277,8 +280,8 @@ def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scal
                        ["W_c", "W_lambda", "X", "K", "last"], ["gradient"])
 
 
-def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
-    """``(x, k, W_c, W_lambda, last, s) -> H (E,), U (m, E), X_next (n, E)``: the mode criterion (6.11)-(6.12).
+def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray) -> ca.Function:
+    """``(x, k, W_c, W_lambda, last) -> H (E,), U (m, E), X_next (n, E)``: the mode criterion (6.11)-(6.12).
 
     ``H_nu = L_nu(x, u_nu) + V(x_nu(k+1)) - V(x_bar)`` with ``x_bar`` the mean of the
     candidate next states: the value difference is the line integral of the
@@ -293,7 +296,7 @@ def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.F
     last = ca.SX.sym("last")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
     Wl = ca.SX.sym("W_lambda", nets.critic_net.n_weights, E)
-    s = scale_symbols(problem)[0]
+    s = ca.DM(scales)
     U = [nets.actor(x, k, Wc[:, nu], s) for nu in range(E)]
     X_next = [problem.dynamics[nu](x, U[nu]) for nu in range(E)]
     x_bar = sum(X_next) / E
@@ -303,23 +306,22 @@ def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.F
         dV = sum(w * ca.dot(_next_costate(problem, nets, x_bar + node * step, k + 1, Wl[:, nu], last, s), step)
                  for node, w in zip(_GL_NODES, _GL_WEIGHTS))
         H.append(problem.stage[nu](x, U[nu]) + dV)
-    return ca.Function("hamiltonian", [x, k, Wc, Wl, last, s],
-                       [ca.vertcat(*H), ca.horzcat(*U), ca.horzcat(*X_next)],
-                       ["x", "k", "W_c", "W_lambda", "last", "s"], ["H", "U", "X_next"]).expand()
+    return ca.Function("hamiltonian", [x, k, Wc, Wl, last], [ca.vertcat(*H), ca.horzcat(*U), ca.horzcat(*X_next)],
+                       ["x", "k", "W_c", "W_lambda", "last"], ["H", "U", "X_next"]).expand()
 
 
-def policy_step_function(problem: ModeFunctions, nets: NetworkFunctions) -> ca.Function:
-    """``(x, xi_onehot, k, W_c, w_a, s) -> logits (E,), U (m, E), X_next (n, E)`` for simulation."""
+def policy_step_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray) -> ca.Function:
+    """``(x, xi_onehot, k, W_c, w_a) -> logits (E,), U (m, E), X_next (n, E)`` for simulation."""
     n, E = problem.n_states, problem.n_modes
     x = ca.SX.sym("x", n)
     xi = ca.SX.sym("xi", E)
     k = ca.SX.sym("k")
     Wc = ca.SX.sym("W_c", nets.actor_net.n_weights, E)
     wa = ca.SX.sym("w_a", nets.mode_net.n_weights)
-    s = scale_symbols(problem)[0]
+    s = ca.DM(scales)
     U = [nets.actor(x, k, Wc[:, nu], s) for nu in range(E)]
     X_next = [problem.dynamics[nu](x, U[nu]) for nu in range(E)]
-    return ca.Function("policy_step", [x, xi, k, Wc, wa, s],
+    return ca.Function("policy_step", [x, xi, k, Wc, wa],
                        [nets.mode(x, xi, k, wa, s), ca.horzcat(*U), ca.horzcat(*X_next)]).expand()
 
 
@@ -340,19 +342,18 @@ def regression_function(net_function: ca.Function, n_weights: int, n_in: list, n
     return ca.Function("fit", [w_in, *args], [loss_sum / S, grad_sum / S])
 
 
-def classifier_function(nets: NetworkFunctions, problem: ModeFunctions, S: int, jit: bool = False) -> ca.Function:
-    """``(w_a, X, XI, K, labels, s) -> (loss, grad)``: mean cross-entropy of ``NN_a`` (supervised, B.2 line 10)."""
+def classifier_function(nets: NetworkFunctions, problem: ModeFunctions, scales: np.ndarray, S: int,
+                        jit: bool = False) -> ca.Function:
+    """``(w_a, X, XI, K, labels) -> (loss, grad)``: mean cross-entropy of ``NN_a`` (supervised, B.2 line 10)."""
     n, E = problem.n_states, problem.n_modes
     w = ca.SX.sym("w", nets.mode_net.n_weights)
     x, xi, k, label = ca.SX.sym("x", n), ca.SX.sym("xi", E), ca.SX.sym("k"), ca.SX.sym("label", E)
-    s = scale_symbols(problem)[0]
-    logits = nets.mode(x, xi, k, w, s)
+    logits = nets.mode(x, xi, k, w, ca.DM(scales))
     top = ca.mmax(logits)
     loss = top + ca.log(ca.sum1(ca.exp(logits - top))) - ca.dot(label, logits)
-    sample = ca.Function("ce_sample", [w, x, xi, k, label, s], [loss, ca.gradient(loss, w)]).expand()
-    summed = mapped(sample, S, [0, 5], [0, 1], jit)
+    sample = ca.Function("ce_sample", [w, x, xi, k, label], [loss, ca.gradient(loss, w)]).expand()
+    summed = mapped(sample, S, [0], [0, 1], jit)
     w_in = ca.MX.sym("w", nets.mode_net.n_weights)
     args = [ca.MX.sym(nm, d, S) for nm, d in (("X", n), ("XI", E), ("K", 1), ("labels", E))]
-    s_in = ca.MX.sym("s", s.numel())
-    loss_sum, grad_sum = summed(w_in, *args, s_in)
-    return ca.Function("classifier_fit", [w_in, *args, s_in], [loss_sum / S, grad_sum / S])
+    loss_sum, grad_sum = summed(w_in, *args)
+    return ca.Function("classifier_fit", [w_in, *args], [loss_sum / S, grad_sum / S])

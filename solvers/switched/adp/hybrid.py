@@ -34,7 +34,6 @@ problem, a Riccati solution or the optimum (the LQ-specific initialisations
 """
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -42,6 +41,7 @@ import numpy as np
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, SwitchedProblem
+from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
     Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function,
     dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
@@ -252,74 +252,16 @@ class ADPResult:
         return len(self.history) - 1
 
 
-class LearnerFunctions:
-    """The CasADi functions of the learner that take the scales as an input (``s`` of :meth:`Scales.vector`).
-
-    One set serves every seed of a problem structure and network shape: :func:`learner_functions` builds it
-    once per process (with ``jit`` the compiled libraries are also cached on disk), each function on first use.
-    The functions whose AD runs through a scaling (the costate recurrence, the critic and actor updates and
-    the supervised fits) keep the scales as constants and are built per learner (:class:`HybridADP`): CasADi
-    folds constant factors in its derivatives, so an input scale would change the last bits.
-    """
-
-    def __init__(self, problem: ModeFunctions, options: ADPOptions, anchored: bool):
-        self.problem, self.jit = problem, options.jit
-        self.nets = network_functions(problem, options.critic_hidden, options.actor_hidden, options.mode_hidden,
-                                      anchored)
-        self.n_samples = problem.N * options.n_rollouts
-        self.terminal_gradient = terminal_gradient(problem)
-
-    @cached_property
-    def hamiltonian(self):
-        return hamiltonian_function(self.problem, self.nets)
-
-    @cached_property
-    def policy_step(self):
-        return policy_step_function(self.problem, self.nets)
-
-    @cached_property
-    def classifier(self):
-        return classifier_function(self.nets, self.problem, self.problem.N, self.jit)
-
-    @cached_property
-    def critic_targets(self):
-        return critic_target_function(self.problem, self.nets, self.n_samples)
-
-
-
-_SHARED: dict = {}
-
-
-def learner_functions(problem: ModeFunctions, options: ADPOptions, anchored: bool) -> LearnerFunctions:
-    """The :class:`LearnerFunctions` of ``problem``'s structure and ``options``' network shapes, built once per
-    process: keyed by the serialised functions of the problem, ``N``, ``u_max`` and the shapes."""
-    key = (structure_key(problem), tuple(options.critic_hidden), tuple(options.actor_hidden),
-           tuple(options.mode_hidden), anchored, options.n_rollouts, options.jit)
-    if key not in _SHARED:
-        if len(_SHARED) >= 8:
-            _SHARED.pop(next(iter(_SHARED)))
-        _SHARED[key] = LearnerFunctions(problem, options, anchored)
-    return _SHARED[key]
-
-
-def structure_key(problem: ModeFunctions) -> str:
-    """Digest of what the learner's functions depend on: ``f_nu``, ``L_nu``, ``phi`` (serialised), ``N`` and ``u_max``."""
-    digest = hashlib.sha256()
-    for function in (*problem.dynamics, *problem.stage, problem.terminal):
-        digest.update(function.serialize().encode())
-    digest.update(repr((problem.N, None if problem.u_max is None else problem.u_max.tolist())).encode())
-    return digest.hexdigest()
-
-
 class HybridADP:
     """The learner: networks, their CasADi update functions and the cycle of Appendix B."""
 
     def __init__(self, problem: ModeFunctions, options: ADPOptions, scales: Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
         self.anchored = options.anchor == "origin" or (options.anchor == "auto" and origin_is_equilibrium(problem))
-        self.functions = learner_functions(problem, options, self.anchored)
-        self.nets = self.functions.nets
+        self.nets = network_functions(problem, options.critic_hidden, options.actor_hidden, options.mode_hidden,
+                                      self.anchored)
         self.s = scales.vector(problem)
+        self.terminal_gradient = terminal_gradient(problem)
         N, R = problem.N, options.n_rollouts
         self.n_samples = N * R
         self.k = np.arange(N, dtype=float).reshape(1, N)
@@ -327,26 +269,47 @@ class HybridADP:
         self.k_all, self.last_all = np.tile(self.k, R), np.tile(self.last, R)
         self.rng = np.random.default_rng(seed)
 
-    # the functions with the scales as constants (see LearnerFunctions), built on first use
+    # Every function bakes the scales in as constants (as the networks of Section 6.3 are fixed affine maps):
+    # CasADi folds constant factors (e.g. B u_scale), so an input scale would change the last bits. Built on
+    # first use; compiled (``jit``) from a template that reads the constants from an input, so that one
+    # library, cached on disk, serves every seed (see :func:`~sensorplan.solvers.switched.adp.functions.mapped`).
+    @cached_property
+    def policy_step(self):
+        return policy_step_function(self.problem, self.nets, self.s)
+
+    @cached_property
+    def hamiltonian(self):
+        return hamiltonian_function(self.problem, self.nets, self.s)
+
+    @cached_property
+    def classifier(self):
+        return NumpyFunction(classifier_function(self.nets, self.problem, self.s, self.problem.N, self.options.jit))
+
+    @cached_property
+    def critic_targets(self):
+        return critic_target_function(self.problem, self.nets, self.s, self.n_samples)
+
     @cached_property
     def dhp_terms(self):
         return dhp_terms_function(self.problem, self.nets, self.s).map(self.n_samples, "serial")
 
     @cached_property
     def critic_gradient(self):
-        return critic_gradient_function(self.problem, self.nets, self.s, self.n_samples, self.options.jit)
+        return NumpyFunction(critic_gradient_function(self.problem, self.nets, self.s, self.n_samples,
+                                                      self.options.jit))
 
     @cached_property
     def actor_gradient(self):
-        return actor_gradient_function(self.problem, self.nets, self.s, self.n_samples, self.options.jit)
+        return NumpyFunction(actor_gradient_function(self.problem, self.nets, self.s, self.n_samples,
+                                                     self.options.jit))
 
     def initial_fit(self, network: str, n_samples: int):
         """The regression of :func:`initialise` for the ``"actor"`` or ``"critic"`` networks over ``n_samples``."""
         p, nets = self.problem, self.nets
         net, mlp, scale = ((nets.actor, nets.actor_net, self.scales.u_scale) if network == "actor"
                            else (nets.critic, nets.critic_net, self.scales.lambda_scale))
-        return regression_function(net, mlp.n_weights, [p.n_states, 1], mlp.n_out, self.s, scale, n_samples,
-                                   self.options.jit)
+        return NumpyFunction(regression_function(net, mlp.n_weights, [p.n_states, 1], mlp.n_out, self.s, scale,
+                                                 n_samples, self.options.jit))
 
     def training_rollouts(self, w: "Weights", roll: "Rollout") -> list:
         """The rollout from ``x0`` and ``n_rollouts - 1`` from ``x0 + delta``, ``delta ~ N(0, diag(sigma s)^2)``
@@ -368,7 +331,7 @@ class HybridADP:
         x[0] = p.x0 if x0 is None else x0
         xi = 0
         for k in range(p.N):
-            logits, U, X_next = self.functions.policy_step(x[k], np.eye(E)[xi], k, w.actor, w.mode, self.s)
+            logits, U, X_next = self.policy_step(x[k], np.eye(E)[xi], k, w.actor, w.mode)
             nu = int(np.argmax(np.asarray(logits).ravel()))
             modes[k], u[k], x[k + 1] = nu + 1, np.asarray(U)[:, nu], np.asarray(X_next)[:, nu]
             xi = nu
@@ -396,7 +359,7 @@ class HybridADP:
     def backward_costates(self, b: np.ndarray, A: np.ndarray, x_N: np.ndarray) -> np.ndarray:
         """Exact solution (n, N) of the linear recurrence (6.23) ``lambda(k) = b(k) + A(k)' lambda(k+1)``."""
         n, N = self.problem.n_states, self.problem.N
-        lam = np.asarray(self.functions.terminal_gradient(x_N)).ravel()
+        lam = np.asarray(self.terminal_gradient(x_N)).ravel()
         out = np.empty((n, N))
         for k in range(N - 1, -1, -1):
             lam = b[:, k] + A[:, k].reshape(n, n, order="F").T @ lam
@@ -414,11 +377,10 @@ class HybridADP:
         residual = float("nan")
         for _ in range(self.options.T):
             if self.options.critic_target == "bootstrap":
-                targets = self.functions.critic_targets(w.critic, X_next, self.k_all + 1, next_mode, self.last_all,
-                                                        b, A, self.s)
+                targets = self.critic_targets(w.critic, X_next, self.k_all + 1, next_mode, self.last_all, b, A)
             weighted = mask * self.sample_weights(np.asarray(targets))
             g, res = self.critic_gradient(w.critic, X, self.k_all, targets, weighted)
-            w.critic, residual = optimiser.step(w.critic, np.asarray(g)), float(res)
+            w.critic, residual = optimiser.step(w.critic, g), res.item()
         return residual
 
     def sample_weights(self, targets: np.ndarray) -> np.ndarray:
@@ -453,7 +415,7 @@ class HybridADP:
         X, XI, labels = np.empty((p.n_states, p.N)), np.zeros((E, p.N)), np.zeros((E, p.N))
         xi = 0
         for k in range(p.N):
-            H, _, X_next = self.functions.hamiltonian(x, k, w.actor, w.critic, float(k == p.N - 1), self.s)
+            H, _, X_next = self.hamiltonian(x, k, w.actor, w.critic, float(k == p.N - 1))
             nu = int(np.argmin(np.asarray(H).ravel()))
             X[:, k], XI[xi, k], labels[nu, k] = x, 1.0, 1.0
             x = np.asarray(X_next)[:, nu]
@@ -463,7 +425,7 @@ class HybridADP:
     def fit_mode_actor(self, w: Weights, X, XI, labels) -> float:
         """Supervised learning of ``NN_a`` on the Hamiltonian minimisers; returns the training accuracy."""
         K = self.k
-        w.mode = _adam(lambda wa: self.functions.classifier(wa, X, XI, K, labels, self.s), w.mode,
+        w.mode = _adam(lambda wa: self.classifier(wa, X, XI, K, labels), w.mode,
                        self.options.classifier_iterations)
         predicted = np.array([np.argmax(np.asarray(self.nets.mode(X[:, k], XI[:, k], k, w.mode, self.s)).ravel())
                               for k in range(self.problem.N)])

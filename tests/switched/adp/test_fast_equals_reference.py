@@ -1,9 +1,10 @@
 """The fast hybrid ADP learner gives the same bits as its slow reference (``reference_adp.py``).
 
-Fast: the scale-free functions built once per process with the scales as an input, the
-per-seed functions compiled with their baked scales read from an input (one cached library
-for every seed), the Levenberg-Marquardt Jacobians evaluated into numpy through CasADi's
-buffers. Reference: every function rebuilt per learner, evaluated by the virtual machine.
+Fast: with ``jit`` the per-seed functions are compiled from templates that read their baked
+scales from an input (one cached library for every seed); the updates and the
+Levenberg-Marquardt Jacobians are evaluated into numpy through CasADi's buffers.
+Reference: the same functions called through ``DM``, compiled per seed by CasADi's JIT or
+evaluated by the virtual machine.
 """
 import dataclasses
 import importlib.util
@@ -18,6 +19,7 @@ from sensorplan.models.switched import chapter6_example
 from sensorplan.models.switched_nonlinear import SwitchedSensor
 from sensorplan.ocp.codegen import NumpyFunction, constants_as_input
 from sensorplan.solvers.switched.adp.hybrid import ADPOptions, hybrid_adp, preset
+from sensorplan.studies.catalog.hybrid_adp import options_for
 
 SMALL = dict(critic_hidden=(8, 8), actor_hidden=(5, 5), mode_hidden=(4,), n_init_samples=30, init_iterations=40,
              classifier_iterations=30, T=30, M=10, max_cycles=3, tol=0.0)
@@ -44,12 +46,25 @@ def _assert_same_run(fast, slow):
 
 @pytest.mark.parametrize("variant", ["default", "dissertation"])
 def test_appendix_b_cycle_equals_the_reference(reference, variant):
-    options = ADPOptions(**{**preset(variant).__dict__, **SMALL})
-    lq = chapter6_example(N=12)
-    for seed in (1, 2):  # the second seed reuses the first one's shared functions
+    """At the quick grid's settings (critic 2 x 30, N = 20, 3 cycles): a last-bit change (e.g. a scale
+    factor CasADi no longer folds into ``B``) shows in the weights by the second cycle."""
+    options = options_for({"horizon": 20, "variant": variant, "learning_rate": 5e-2, "critic_width": 30,
+                           "max_cycles": 3})
+    lq = chapter6_example(N=20)
+    for seed in (1, 2):
         fast = hybrid_adp(lq, options, seed=seed)
         slow = reference.hybrid_adp(lq, reference.ADPOptions(**options.__dict__), seed=seed)
         _assert_same_run(fast, slow)
+
+
+def test_compiled_appendix_b_cycle_equals_the_reference(reference, monkeypatch, tmp_path):
+    monkeypatch.setenv("SENSORPLAN_COMPILE", "1")
+    monkeypatch.setenv("SENSORPLAN_CACHE", str(tmp_path))
+    options = ADPOptions(**{**preset("dissertation").__dict__, **SMALL, "jit": True})
+    lq = chapter6_example(N=12)
+    fast = hybrid_adp(lq, options, seed=1)
+    slow = reference.hybrid_adp(lq, reference.ADPOptions(**{**options.__dict__, "jit": False}), seed=1)
+    _assert_same_run(fast, slow)
 
 
 def test_descent_cycle_equals_the_reference(reference):
