@@ -106,7 +106,9 @@ class ADPOptions:
         ``"gd"``: ``Delta w = -rate * gradient`` as (6.13)-(6.14); ``"adam"``: Adam steps of
         size ``rate`` on the same gradients.
     jit : bool
-        JIT-compile the critic and actor updates (C compiler; faster cycles, slower start).
+        Compile the critic and actor updates and the supervised and Levenberg-Marquardt fits to C
+        (:func:`sensorplan.solvers.switched.adp.functions.mapped`: one library per problem and network
+        shape, cached on disk and shared by every seed; the same numbers as without).
     cycle : {"appendix-b", "descent"}
         ``"appendix-b"``: the cycle of Appendix B (``T`` critic and ``M`` actor iterations);
         ``"descent"``: :class:`sensorplan.solvers.switched.adp.descent.DescentCycle`, the same networks
