@@ -184,13 +184,15 @@ class ExactSwitchedLQR(SwitchedTrajectory):
 
 @dataclass
 class _Layer:
-    """``H_k`` with, per matrix, its mode (1-based), gain and parent index in ``H_{k+1}``."""
+    """``H_k`` with, per matrix, its mode (1-based), gain, parent index in ``H_{k+1}``, and a
+    direction where it is the minimum (``nan``: unknown)."""
 
     P: np.ndarray
     mode: np.ndarray
     K: np.ndarray
     parent: np.ndarray
     undecided: int = 0
+    points: np.ndarray | None = None
 
 
 def stderr_progress(every_s: float = 2.0):
@@ -204,13 +206,35 @@ def stderr_progress(every_s: float = 2.0):
     return report
 
 
-def _prune_capped(P: np.ndarray, slack: float, pruning: str, max_set_size: int | None) -> PruneStats:
+def _prune_capped(P: np.ndarray, slack: float, pruning: str, max_set_size: int | None, hints) -> PruneStats:
     """:func:`prune`; over ``max_set_size`` the step is re-pruned with 10x the slack (up to 0.1)."""
-    stats = prune(P, slack=slack, method=pruning)
+    stats = prune(P, slack=slack, method=pruning, hints=hints)
     while max_set_size is not None and len(stats.keep) > max_set_size and slack < 0.1:
         slack = min(10.0 * slack, 0.1)
-        stats = prune(P, slack=slack, method="sphere" if pruning == "exact" else pruning)
+        stats = prune(P, slack=slack, method="sphere" if pruning == "exact" else pruning, hints=hints)
     return stats
+
+
+def _preimages(problem: SwitchedLQ, mode: np.ndarray, K: np.ndarray, parent: np.ndarray, nxt) -> np.ndarray | None:
+    """Directions ``x`` with ``(A_i - B_i K) x`` at the parent's winning direction.
+
+    If the image of ``P`` under mode ``i`` is the minimum at ``x``, the closed
+    loop takes ``x`` to where ``P`` is the minimum in ``H_{k+1}``: the preimages
+    of those directions are where the images are likely to win (hints for the
+    pruning; they prove nothing by themselves). ``nan`` rows where unknown.
+    """
+    if nxt.points is None:
+        return None
+    A = np.asarray(problem.A)[mode - 1]
+    B = np.asarray(problem.B)[mode - 1]
+    target = nxt.points[parent]
+    known = np.all(np.isfinite(target), axis=1)
+    x = np.full(target.shape, np.nan)
+    try:
+        x[known] = np.linalg.solve(A[known] - B[known] @ K[known], target[known][:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        return None
+    return x
 
 
 def switched_riccati_sets(problem: SwitchedLQ, slack: float = 1e-10, pruning: str = "exact",
@@ -255,9 +279,9 @@ def _backward_step(problem: SwitchedLQ, nxt: _Layer, slack: float, pruning: str,
     count = len(nxt.P)
     mode = np.repeat(np.arange(1, problem.n_modes + 1), count)
     parent = np.tile(np.arange(count), problem.n_modes)
-    stats = _prune_capped(P, slack, pruning, max_set_size)
+    stats = _prune_capped(P, slack, pruning, max_set_size, _preimages(problem, mode, K, parent, nxt))
     keep = stats.keep
-    return _Layer(P[keep], mode[keep], K[keep], parent[keep], stats.undecided), stats.slack
+    return _Layer(P[keep], mode[keep], K[keep], parent[keep], stats.undecided, stats.points), stats.slack
 
 
 def solve_exact(problem: SwitchedLQ, slack: float = 1e-10, pruning: str = "exact",

@@ -56,11 +56,15 @@ class PruneStats:
         Certified relative slack: ``min_{kept} x'Px <= (1 + slack) min_{all} x'Px``.
     undecided : int
         Matrices kept only because the search hit its depth or box budget.
+    points : ndarray, shape (len(keep), n), optional
+        Per kept matrix a direction where it is (nearly) the minimum, ``nan``
+        where none is known (the ``"sphere"`` test only; hints for the next step).
     """
 
     keep: np.ndarray
     slack: float = 0.0
     undecided: int = 0
+    points: np.ndarray | None = None
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -72,16 +76,40 @@ def forms(P: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def necessary_at_samples(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float = 0.0,
-                         relative: float = 0.0, block: int = 1024) -> np.ndarray:
-    """:func:`sampled_necessary` over the directions ``X`` (S, n), in blocks of samples."""
+                         relative: float = 0.0, block: int = 1024, return_points: bool = False):
+    """:func:`sampled_necessary` over the directions ``X`` (S, n), in blocks of samples.
+
+    With ``return_points`` also, per matrix, a sample where it wins (``nan`` rows elsewhere).
+    """
     n = X.shape[1]
     flat = P.reshape(len(P), n * n).T
-    necessary = np.zeros(len(P), dtype=bool)
+    where = np.full(len(P), -1)
     for lo in range(0, len(X), block):
         x = X[lo:lo + block]
-        necessary |= sampled_necessary((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
-                                       margin, relative)
-    return necessary
+        winner, sample = _strict_winners((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
+                                         margin, relative)
+        where[winner] = lo + sample
+    necessary = where >= 0
+    if not return_points:
+        return necessary
+    points = np.full(P.shape[:2], np.nan)
+    points[necessary] = X[where[necessary]]
+    return necessary, points
+
+
+def _strict_winners(G: np.ndarray, margin: np.ndarray | float, relative: float):
+    """Matrices beating all others at a sample of ``G`` (samples, matrices), and those samples."""
+    K = G.shape[1]
+    if K == 1:
+        return np.zeros(1, dtype=int), np.zeros(1, dtype=int)
+    rows = np.arange(len(G))
+    best = np.argmin(G, axis=1)
+    lowest = G[rows, best].copy()
+    G[rows, best] = np.inf
+    second = G.min(axis=1)
+    G[rows, best] = lowest
+    strict = np.flatnonzero(second - lowest > np.broadcast_to(margin, (K,))[best] + relative * lowest)
+    return best[strict], strict
 
 
 def sampled_necessary(G: np.ndarray, margin: np.ndarray | float = 0.0, relative: float = 0.0) -> np.ndarray:
@@ -91,18 +119,8 @@ def sampled_necessary(G: np.ndarray, margin: np.ndarray | float = 0.0, relative:
     reductions run over contiguous memory); such a matrix cannot be removed by
     any certificate with that slack, so it is kept without a test.
     """
-    K = G.shape[1]
-    if K == 1:
-        return np.ones(1, dtype=bool)
-    rows = np.arange(len(G))
-    best = np.argmin(G, axis=1)
-    lowest = G[rows, best].copy()
-    G[rows, best] = np.inf
-    second = G.min(axis=1)
-    G[rows, best] = lowest
-    strict = second - lowest > np.broadcast_to(margin, (K,))[best] + relative * lowest
-    necessary = np.zeros(K, dtype=bool)
-    necessary[best[strict]] = True
+    necessary = np.zeros(G.shape[1], dtype=bool)
+    necessary[_strict_winners(G, margin, relative)[0]] = True
     return necessary
 
 
@@ -406,54 +424,72 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
     return status, points
 
 
-def _strict_minimum(P: np.ndarray, which: np.ndarray, x: np.ndarray, margin: np.ndarray) -> np.ndarray:
-    """Whether ``P[which[r]]`` beats every other matrix at ``x[r]`` by more than ``margin[which[r]] |x|^2``."""
-    if len(which) == 0:
-        return np.zeros(0, dtype=bool)
+def _mark_winners(P: np.ndarray, x: np.ndarray, margin: np.ndarray, necessary: np.ndarray,
+                  points: np.ndarray, block: int = 1024) -> None:
+    """At each direction ``x[r]`` (rows with ``nan`` skipped), the matrix beating all others by more
+    than ``margin |x|^2`` is necessary: mark it and record the direction (in place)."""
+    x = x[np.all(np.isfinite(x), axis=1)]
+    x = x / np.linalg.norm(x, axis=1, keepdims=True)
+    winner = np.full(len(x), -1)
     n = P.shape[1]
-    values = (x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ P.reshape(len(P), n * n).T
-    rows = np.arange(len(x))
-    own = values[rows, which].copy()
-    values[rows, which] = np.inf
-    return values.min(axis=1) - own > margin[which] * np.sum(x * x, axis=1)
+    flat = P.reshape(len(P), n * n).T
+    for lo in range(0, len(x), block):
+        chunk = x[lo:lo + block]
+        won, sample = _strict_winners((chunk[:, :, None] * chunk[:, None, :]).reshape(len(chunk), n * n) @ flat,
+                                      margin, 0.0)
+        winner[lo + sample] = won
+    found = winner >= 0
+    fresh = found & ~necessary[np.maximum(winner, 0)]
+    necessary[winner[found]] = True
+    points[winner[fresh]] = x[fresh]
 
 
-def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None) -> PruneStats:
+def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None,
+                 hints: np.ndarray | None = None) -> PruneStats:
     """Certified pruning for any ``n >= 2`` by :func:`sphere_cover` (module docstring).
 
-    1. Sampled directions: a matrix beating all others there by more than the
-       slack margin is necessary (kept, and a witness for the others).
+    1. Sampled directions, and the ``hints`` (K, n) (directions where each
+       matrix is expected to win; ``nan`` rows: none): a matrix beating all
+       others at one of them by more than the slack margin is necessary (kept,
+       and a witness for the others).
     2. All other matrices are tested at once against those witnesses; covered
-       ones are removed (covered by a subset of the kept set); one that beats
-       them at a found direction and beats every matrix there is necessary too.
+       ones are removed (covered by a subset of the kept set); at a direction
+       where one beats them, the matrix beating every other there is necessary.
     3. The rest at once against every matrix still alive (each without itself).
     4. Removals of step 3 are re-certified against the final kept set; any that
        fails is restored, so every removed matrix is covered by the kept set.
+
+    The returned ``points`` are directions where the kept matrices win (hints
+    for the images of the next Riccati step).
     """
     n = P.shape[1]
-    lam = np.linalg.eigvalsh(P)[:, 0]
+    margin = 0.5 * slack * np.linalg.eigvalsh(P)[:, 0]
     X = sphere_directions(n, samples or {2: 1024, 3: 8192}.get(n, 16384))
-    necessary = necessary_at_samples(P, X, 0.5 * slack * lam)
+    necessary, points = necessary_at_samples(P, X, margin, return_points=True)
+    if hints is not None:
+        _mark_winners(P, hints, margin, necessary, points)
     alive = np.ones(len(P), dtype=bool)
     candidates = np.flatnonzero(~necessary)
     if len(candidates) == 0:
-        return PruneStats(np.arange(len(P)))
-    status, points = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
+        return PruneStats(np.arange(len(P)), points=points)
+    status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
     alive[candidates[status == COVERED]] = False
-    beats = status == NEEDED  # it beats the witnesses at points[...]: does it beat every matrix there?
-    necessary[candidates[beats][_strict_minimum(P, candidates[beats], points[beats], 0.5 * slack * lam)]] = True
+    _mark_winners(P, found[status == NEEDED], margin, necessary, points)
     rest = candidates[(status != COVERED) & ~necessary[candidates]]
     undecided = 0
     if len(rest):
         pool = np.flatnonzero(alive)
-        status = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest))
+        status, found = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest),
+                                     return_points=True)
         undecided = int(np.sum(status == UNDECIDED))
+        points[rest] = found
         removed = rest[status == COVERED]
         alive[removed] = False
         if len(removed):
             recheck = sphere_cover(P[removed], P[alive], slack)
             alive[removed[recheck != COVERED]] = True
-    return PruneStats(np.flatnonzero(alive), slack if not np.all(alive) else 0.0, undecided)
+    keep = np.flatnonzero(alive)
+    return PruneStats(keep, slack if len(keep) < len(P) else 0.0, undecided, points[keep])
 
 
 # ----------------------------------------------------------------------------- LMI / pair certificate
@@ -539,7 +575,7 @@ def prune_lmi(P: np.ndarray, eps: float) -> PruneStats:
 PRUNING = ("exact", "sphere", "dominance", "lmi")
 
 
-def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneStats:
+def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact", hints: np.ndarray | None = None) -> PruneStats:
     """Remove matrices that do not lower ``min_a x' P[a] x`` by more than ``slack``.
 
     Parameters
@@ -551,6 +587,9 @@ def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneSt
         ``"lmi"``: the step's budget). The returned ``slack`` is what was used.
     method : {"exact", "sphere", "dominance", "lmi"}
         ``"exact"``: argmin in 1-D, arc cover in 2-D (slack 0), ``"sphere"`` for n >= 3.
+    hints : ndarray, shape (K, n), optional
+        Directions where each matrix is expected to be the minimum (``nan``: unknown);
+        used by ``"sphere"`` to find necessary matrices without a search.
     """
     n = P.shape[1]
     if len(P) <= 1:
@@ -563,4 +602,4 @@ def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneSt
         return PruneStats(np.array([int(np.argmin(P[:, 0, 0]))]))
     if n == 2 and method == "exact":
         return prune_2d(P)
-    return prune_sphere(P, slack)
+    return prune_sphere(P, slack, hints=hints)
