@@ -295,23 +295,35 @@ def _geometry(face: np.ndarray, cell: np.ndarray, per_side: int, n: int):
     return c, h
 
 
-def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, budget: int = 2_000_000):
+def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, single: bool = False,
+                budget: int = 2_000_000):
     """Per point the lowest witness and its value, and (``second``) the next lowest.
 
     ``points`` (B, n) -> ``index``, ``value`` of shape (B, 2) (a chunked matrix product).
+    With ``single`` (and not ``second``) the lowest is found in single precision
+    and its value recomputed in double: it may then be a witness within about
+    1e-6 relative of the lowest, which costs the search some splits but proves
+    nothing wrong (any witness serves a cover); only a NEEDED verdict may be
+    spurious, so the caller must re-check those.
     """
     B, n = points.shape
-    flat_w = witnesses.reshape(len(witnesses), n * n).T
     outer = (points[:, :, None] * points[:, None, :]).reshape(B, n * n)
+    flat = witnesses.reshape(len(witnesses), n * n)
     index = np.zeros((B, 2), dtype=int)
     value = np.full((B, 2), np.inf)
     step = max(1, budget // len(witnesses))
+    if single and not second:
+        flat32, outer32 = flat.T.astype(np.float32), outer.astype(np.float32)
+        for lo in range(0, B, step):
+            index[lo:lo + step, 0] = np.argmin(outer32[lo:lo + step] @ flat32, axis=1)
+        value[:, 0] = np.einsum("bk,bk->b", outer, flat[index[:, 0]])
+        return index, value
     for lo in range(0, B, step):
-        values = outer[lo:lo + step] @ flat_w
+        values = outer[lo:lo + step] @ flat.T
         rows = np.arange(len(values))
         best = np.argmin(values, axis=1)
         index[lo:lo + step, 0], value[lo:lo + step, 0] = best, values[rows, best]
-        if second and values.shape[1] > 1:
+        if values.shape[1] > 1:
             values[rows, best] = np.inf
             runner = np.argmin(values, axis=1)
             index[lo:lo + step, 1], value[lo:lo + step, 1] = runner, values[rows, runner]
@@ -349,7 +361,7 @@ def _unique_boxes(face: np.ndarray, cell: np.ndarray, per_side: int):
 
 def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, exclude=None,
                  grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000,
-                 return_points: bool = False):
+                 return_points: bool = False, single: bool = False, return_used: bool = False):
     """Branch and bound: is each candidate covered by the witnesses up to ``slack``?
 
     Parameters
@@ -366,6 +378,12 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         Split levels, and open boxes per candidate, before giving up (UNDECIDED).
     return_points : bool
         Also return, per NEEDED candidate, the direction (C, n) where it beats the witnesses.
+    single : bool
+        Find the lowest witness at box centres in single precision (faster;
+        COVERED stays rigorous, NEEDED may be spurious and must be re-checked).
+    return_used : bool
+        Also return the witnesses each candidate's cover used: pairs
+        (candidate index, witness index), two int arrays.
 
     Returns
     -------
@@ -374,19 +392,21 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
         than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
     """
-    status, points = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes)
-    return (status, points) if return_points else status
+    status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single)
+    out = (status,) + ((points,) if return_points else ()) + ((used,) if return_used else ())
+    return out if len(out) > 1 else status
 
 
-def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes):
+def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single):
     """:func:`sphere_cover`: the status and the directions where candidates were found NEEDED."""
     C, n = len(candidates), candidates.shape[1]
     points = np.full((C, n), np.nan)
     exclude = np.full(C, -1) if exclude is None else np.asarray(exclude)
     status = np.full(C, UNDECIDED)
+    used_cand, used_wit = [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
     if len(witnesses) - (exclude >= 0).astype(int).min(initial=0) <= 0:
         status[:] = NEEDED
-        return status, points
+        return status, points, (used_cand[0], used_wit[0])
     grid = grid or {2: 16, 3: 8, 4: 4}.get(n, 2)
     lam = np.linalg.eigvalsh(candidates)[:, 0] * (1.0 - 1e-9)
     guard = ROUND_OFF * n * (np.max(np.abs(candidates), axis=(1, 2)) + np.max(np.abs(witnesses)))
@@ -398,7 +418,7 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
         box_face, box_cell, box = _unique_boxes(face, cell, per_side)
         c_box, h_box = _geometry(box_face, box_cell, per_side, n)
         second = bool(np.any(exclude >= 0))
-        index, value = _two_lowest(c_box, witnesses, second)  # the lowest witness at each centre
+        index, value = _two_lowest(c_box, witnesses, second, single)  # the lowest witness at each centre
         own = index[box, 0] == exclude[row_cand]
         local = np.where(own, index[box, 1], index[box, 0])
         env_centre = np.where(own, value[box, 1], value[box, 0])
@@ -411,17 +431,25 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
         status[row_cand[needed_row]] = NEEDED
         threshold = slack * lam[row_cand] - guard[row_cand] * np.sum((np.abs(c) + h) ** 2, axis=1)
         covered_row = _upper_bound(witnesses[local] - P, c, h) <= threshold
+        used_cand.append(row_cand[covered_row])
+        used_wit.append(local[covered_row])
         open_row = ~covered_row & (status[row_cand] == UNDECIDED)
         status[np.setdiff1d(np.flatnonzero(status == UNDECIDED), row_cand[open_row])] = COVERED
         if not np.any(open_row):
-            return status, points
+            return status, points, _used(used_cand, used_wit)
         row_cand, face, cell = _split(row_cand[open_row], face[open_row], cell[open_row])
         per_side *= 2
         within = (np.bincount(row_cand, minlength=C) <= max_boxes)[row_cand]  # others stay UNDECIDED
         row_cand, face, cell = row_cand[within], face[within], cell[within]
         if len(row_cand) == 0:
-            return status, points
-    return status, points
+            return status, points, _used(used_cand, used_wit)
+    return status, points, _used(used_cand, used_wit)
+
+
+def _used(cand: list, wit: list):
+    """Distinct (candidate, witness) pairs of the covers, from per-level lists."""
+    pairs = np.unique(np.column_stack([np.concatenate(cand), np.concatenate(wit)]), axis=0)
+    return pairs[:, 0], pairs[:, 1]
 
 
 def _mark_winners(P: np.ndarray, x: np.ndarray, margin: np.ndarray, necessary: np.ndarray,
@@ -456,8 +484,9 @@ def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None,
        ones are removed (covered by a subset of the kept set); at a direction
        where one beats them, the matrix beating every other there is necessary.
     3. The rest at once against every matrix still alive (each without itself).
-    4. Removals of step 3 are re-certified against the final kept set; any that
-       fails is restored, so every removed matrix is covered by the kept set.
+    4. Removals of step 3 whose cover used a matrix removed in step 3 are
+       re-certified against the final kept set; any that fails is restored, so
+       every removed matrix is covered by the kept set.
 
     The returned ``points`` are directions where the kept matrices win (hints
     for the images of the next Riccati step).
@@ -472,19 +501,22 @@ def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None,
     candidates = np.flatnonzero(~necessary)
     if len(candidates) == 0:
         return PruneStats(np.arange(len(P)), points=points)
-    status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
+    status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True, single=True)
     alive[candidates[status == COVERED]] = False
     _mark_winners(P, found[status == NEEDED], margin, necessary, points)
     rest = candidates[(status != COVERED) & ~necessary[candidates]]
     undecided = 0
     if len(rest):
         pool = np.flatnonzero(alive)
-        status, found = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest),
-                                     return_points=True)
+        status, found, (cand, wit) = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest),
+                                                  return_points=True, return_used=True)
         undecided = int(np.sum(status == UNDECIDED))
         points[rest] = found
-        removed = rest[status == COVERED]
-        alive[removed] = False
+        alive[rest[status == COVERED]] = False
+        # a cover that used only matrices still alive holds against the final kept set
+        relies = np.zeros(len(rest), dtype=bool)
+        relies[cand[~alive[pool[wit]]]] = True
+        removed = rest[(status == COVERED) & relies]
         if len(removed):
             recheck = sphere_cover(P[removed], P[alive], slack)
             alive[removed[recheck != COVERED]] = True
