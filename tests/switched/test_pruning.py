@@ -76,6 +76,40 @@ def test_sphere_pruning_removes_duplicates_and_dominated():
     assert sphere_cover(P[[3]] + 0.01 * np.eye(3), P[:8], 1e-10)[0] == COVERED
 
 
+def test_sphere_pruning_points_are_where_kept_matrices_win():
+    rng = np.random.default_rng(11)
+    P = _spd(rng, 200, 3, 0.3)
+    stats = prune(P, slack=1e-10, method="sphere")
+    known = np.all(np.isfinite(stats.points), axis=1)
+    assert known.mean() > 0.9
+    x = stats.points[known]
+    values = np.einsum("si,aij,sj->sa", x, P[stats.keep], x)
+    assert np.array_equal(np.argmin(values, axis=1), np.flatnonzero(known))
+
+
+def test_hints_change_nothing_but_the_work():
+    """Hints (even wrong ones) only decide which matrices skip the search: the kept set is a cover."""
+    rng = np.random.default_rng(12)
+    P = _spd(rng, 150, 3, 0.3)
+    plain = prune(P, slack=1e-10, method="sphere")
+    hints = rng.standard_normal((150, 3))
+    hints[::3] = np.nan
+    hinted = prune(P, slack=1e-10, method="sphere", hints=hints)
+    assert _envelope_gap(P, hinted.keep, 3, rng) <= 1e-10 * (1 + 1e-6)
+    assert abs(len(hinted.keep) - len(plain.keep)) <= 2
+
+
+def test_single_precision_search_covers_only_what_double_covers():
+    rng = np.random.default_rng(13)
+    P = _spd(rng, 300, 3, 0.3)
+    witnesses = P[prune(P, slack=1e-10, method="sphere").keep[::2]]
+    double = sphere_cover(P, witnesses, 1e-10)
+    single = sphere_cover(P, witnesses, 1e-10, single=True)
+    assert np.all(double[single == COVERED] == COVERED)
+    # spurious NEEDED verdicts (re-checked by prune) are the price; most covers are still found
+    assert np.sum(single == COVERED) >= 0.5 * np.sum(double == COVERED) > 0
+
+
 def test_sphere_and_arc_cover_agree_in_2d():
     rng = np.random.default_rng(9)
     P = _spd(rng, 80, 2, 0.2)
