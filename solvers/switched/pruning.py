@@ -58,7 +58,7 @@ class PruneStats:
         Matrices kept only because the search hit its depth or box budget.
     points : ndarray, shape (len(keep), n), optional
         Per kept matrix a direction where it is (nearly) the minimum, ``nan``
-        where none is known (the ``"sphere"`` test only; hints for the next step).
+        where none is known (``"sphere"`` and the 2-D arc cover; hints for the next step).
     """
 
     keep: np.ndarray
@@ -235,11 +235,12 @@ def _local_witnesses(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarra
     return witnesses[table]
 
 
-def prune_2d(P: np.ndarray) -> PruneStats:
+def prune_2d(P: np.ndarray, hints: np.ndarray | None = None) -> PruneStats:
     """Exact pruning in 2-D by arc covering; slack 0.
 
-    Matrices that are the strict minimum at a sampled direction are necessary
-    and kept; all others are first tested at once against the necessary ones
+    Matrices that are the strict minimum at a sampled direction or at one of
+    the ``hints`` (K, 2) (``nan`` rows: none) are necessary and kept (their
+    directions are returned as ``points``); all others are first tested at once against the necessary ones
     lowest near them (:func:`_local_witnesses`), then against all necessary ones
     (covering by a subset of the kept set proves redundancy), and the rest at
     once against every matrix still alive (each without itself); those
@@ -248,7 +249,9 @@ def prune_2d(P: np.ndarray) -> PruneStats:
     """
     t = np.linspace(0.0, np.pi, int(min(max(256, 2 * len(P)), 8192)), endpoint=False)
     X = np.stack([np.cos(t), np.sin(t)], axis=1)
-    necessary = necessary_at_samples(P, X)
+    necessary, points = necessary_at_samples(P, X, return_points=True)
+    if hints is not None:
+        _mark_winners(P, hints, np.zeros(len(P)), necessary, points)
     alive = np.ones(len(P), dtype=bool)
     candidates = np.flatnonzero(~necessary)
     witnesses = np.flatnonzero(necessary)
@@ -268,7 +271,8 @@ def prune_2d(P: np.ndarray) -> PruneStats:
         alive[removed] = False
         if len(removed):
             alive[removed[~_cover_chunks(P, removed, np.flatnonzero(alive))]] = True
-    return PruneStats(np.flatnonzero(alive), 0.0)
+    keep = np.flatnonzero(alive)
+    return PruneStats(keep, 0.0, points=points[keep])
 
 
 # ----------------------------------------------------------------------------- sphere branch and bound
@@ -621,7 +625,7 @@ def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact", hints: np.
         ``"exact"``: argmin in 1-D, arc cover in 2-D (slack 0), ``"sphere"`` for n >= 3.
     hints : ndarray, shape (K, n), optional
         Directions where each matrix is expected to be the minimum (``nan``: unknown);
-        used by ``"sphere"`` to find necessary matrices without a search.
+        used by ``"sphere"`` and the 2-D arc cover to find necessary matrices without a test.
     """
     n = P.shape[1]
     if len(P) <= 1:
@@ -633,5 +637,5 @@ def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact", hints: np.
     if n == 1:
         return PruneStats(np.array([int(np.argmin(P[:, 0, 0]))]))
     if n == 2 and method == "exact":
-        return prune_2d(P)
+        return prune_2d(P, hints)
     return prune_sphere(P, slack, hints=hints)
