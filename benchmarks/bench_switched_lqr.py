@@ -17,6 +17,9 @@ Three tables:
   slack ``--slack4`` (default 5e-8 per step).
 * ``worst-2d`` -- the largest sets among 40 seeded 2-D instances at N = 30
   (``SeedSequence([2, 30, 7])``, 3 modes: 2,354 matrices at N = 30, 2,769 at N = 34).
+* ``3d`` -- 3-D instances ``SeedSequence([3, N, seed])`` for ``--horizons`` and
+  ``--seeds``: time and certificate of the exact solve; a solve that exceeds
+  ``--budget`` seconds is stopped and reported as not finished.
 
 Run: ``python benchmarks/bench_switched_lqr.py [--quick] [--json] [--budget S]``.
 """
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import time
 
 import numpy as np
@@ -102,6 +106,35 @@ def worst_2d(quick: bool) -> dict:
     return {"2d-seed7-3modes": {"rows": [measure(problem)]}}
 
 
+class _OverBudget(Exception):
+    pass
+
+
+def _raise_over_budget(signum, frame):
+    raise _OverBudget
+
+
+def three_d(horizons, seeds, budget_s: float) -> dict:
+    """Exact 3-D solves; each stopped (SIGALRM) after ``budget_s`` seconds."""
+    report = {}
+    previous = signal.signal(signal.SIGALRM, _raise_over_budget)
+    try:
+        for N in horizons:
+            for seed in seeds:
+                problem = random_switched_lq(np.random.SeedSequence([3, N, seed]), n_states=3, N=N)
+                signal.alarm(int(np.ceil(budget_s)))
+                try:
+                    row = measure(problem)
+                except _OverBudget:
+                    row = {"N": N, "n": 3, "skipped": f"not finished in {budget_s:g} s"}
+                finally:
+                    signal.alarm(0)
+                report[f"n3-seed{seed}-N{N}"] = {"rows": [row]}
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+    return report
+
+
 def _print(report: dict) -> None:
     print(f"{'case':22s} {'N':>4s} {'M':>2s} {'n':>2s} {'exact s':>9s} {'cpu s':>8s} {'sdre s':>8s} {'ratio':>8s} "
           f"{'max|H|':>7s} {'cert':>8s} {'brute s':>8s} {'|diff|':>8s} {'sdre gap':>9s}")
@@ -128,11 +161,16 @@ def main(argv=None) -> dict:
     parser.add_argument("--budget", type=float, default=120.0,
                         help="seconds per exact solve before larger horizons of that instance are skipped")
     parser.add_argument("--slack4", type=float, default=5e-8, help="per-step relative slack for n = 4")
-    parser.add_argument("--tables", default="growth,dimension,worst-2d", help="comma-separated subset")
+    parser.add_argument("--tables", default="growth,dimension,worst-2d",
+                        help="comma-separated subset of growth, dimension, worst-2d, 3d")
+    parser.add_argument("--horizons", default="20,25,30", help="3d table: comma-separated horizons")
+    parser.add_argument("--seeds", default="0,1,2", help="3d table: comma-separated seeds")
     args = parser.parse_args(argv)
     tables = {"growth": lambda: growth_table(args.quick),
               "dimension": lambda: dimension_table(args.quick, args.budget, args.slack4),
-              "worst-2d": lambda: worst_2d(args.quick)}
+              "worst-2d": lambda: worst_2d(args.quick),
+              "3d": lambda: three_d([int(v) for v in args.horizons.split(",")],
+                                    [int(v) for v in args.seeds.split(",")], args.budget)}
     report = {name: tables[name]() for name in args.tables.split(",")}
     if args.json:
         print(json.dumps(report))
