@@ -45,8 +45,9 @@ import time
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir"]
+__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 
@@ -61,8 +62,12 @@ def _compiler() -> str | None:
     return shutil.which(command[0]) if command else None
 
 
-def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Function:
-    """``function`` as a compiled external of the same signature (or ``function`` itself, see above)."""
+def compiled(function: ca.Function, max_instructions: int = 10_000, flags: tuple = FLAGS) -> ca.Function:
+    """``function`` as a compiled external of the same signature (or ``function`` itself, see above).
+
+    ``flags``: the compiler flags (e.g. ``-O2`` for a function evaluated millions of times); they must keep
+    ``-ffp-contract=off`` and leave out ``-ffast-math`` so that the results stay the virtual machine's.
+    """
     compiler = _compiler()
     if compiler is None or not function.is_a("SXFunction"):  # e.g. already compiled
         return function
@@ -74,12 +79,12 @@ def compiled(function: ca.Function, max_instructions: int = 10_000) -> ca.Functi
         generator.add(function)
         generator.generate(scratch + os.sep)
         source = Path(scratch, f"{name}.c").read_text()
-        key = hashlib.sha256("\n".join([ca.__version__, compiler, *FLAGS, source]).encode()).hexdigest()[:20]
+        key = hashlib.sha256("\n".join([ca.__version__, compiler, *flags, source]).encode()).hexdigest()[:20]
         library = cache_dir() / f"{name}_{key}.so"
         with _building(library) if not library.is_file() else contextlib.nullcontext():
             if not library.is_file():
                 partial = library.with_name(f"{library.name}.{os.getpid()}.tmp")
-                result = subprocess.run([compiler, *FLAGS, "-o", str(partial), str(Path(scratch, f"{name}.c"))],
+                result = subprocess.run([compiler, *flags, "-o", str(partial), str(Path(scratch, f"{name}.c"))],
                                         capture_output=True, text=True)
                 if result.returncode != 0:
                     partial.unlink(missing_ok=True)
@@ -105,6 +110,69 @@ def _building(library: Path):
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def constants_as_input(function: ca.Function) -> tuple[ca.Function, np.ndarray]:
+    """``(template, values)``: the SX ``function`` with each of its literal constants read from a last input.
+
+    ``template(*args, values)`` performs the operations of ``function(*args)`` in the same order on the same
+    numbers (the graph is rebuilt instruction by instruction), so both give the same bits; functions that
+    differ only in their constants (e.g. data-dependent scalings baked in, after CasADi folded them into
+    its derivatives) share one template and hence one compiled library.
+    """
+    inputs = function.sx_in()
+    outputs = [ca.SX.zeros(function.sparsity_out(i)) for i in range(function.n_out())]
+    work, symbols, values = {}, [], []
+    for k in range(function.n_instructions()):
+        op, args, res = function.instruction_id(k), function.instruction_input(k), function.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[res[0]] = inputs[args[0]].nz[args[1]]
+        elif op == ca.OP_OUTPUT:
+            outputs[res[0]].nz[res[1]] = work[args[0]]
+        elif op == ca.OP_CONST:
+            symbols.append(ca.SX.sym(f"c{len(symbols)}"))
+            values.append(function.instruction_constant(k))
+            work[res[0]] = symbols[-1]
+        elif len(args) == 2:
+            work[res[0]] = ca.SX.binary(op, work[args[0]], work[args[1]])
+        else:
+            work[res[0]] = ca.SX.unary(op, work[args[0]])
+    template = ca.Function(function.name(), [*inputs, ca.vertcat(*symbols)], outputs)
+    return template, np.array(values, dtype=float)
+
+
+class NumpyFunction:
+    """A CasADi function of dense inputs evaluated into numpy arrays through its buffer interface.
+
+    ``NumpyFunction(f)(*args)`` returns the outputs of ``f(*args)`` as C-ordered (rows, cols) float arrays,
+    as ``DM.full()`` does (a list, or the array of a single output, as a call returns), without the ``DM`` conversions of a plain call, which cost more than evaluating
+    ``f`` for large outputs (a Jacobian of 70 000 entries: ~10x). The arithmetic is that of ``f``.
+    """
+
+    def __init__(self, function: ca.Function):
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise ValueError(f"{function.name()}: input {i} is sparse")
+        if not all(function.sparsity_out(i).is_dense() for i in range(function.n_out())):
+            args = function.mx_in()
+            function = ca.Function(function.name(), args, [ca.densify(out) for out in function.call(args)])
+        self.function = function
+        self._buffer, self._evaluate = function.buffer()
+        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._sizes = [function.nnz_in(i) for i in range(function.n_in())]
+
+    def __call__(self, *args) -> list:
+        inputs = [np.ravel(np.asarray(arg, dtype=float), order="F") for arg in args]
+        for i, value in enumerate(inputs):
+            if value.size != self._sizes[i]:
+                raise ValueError(f"{self.function.name()}: input {i} has {value.size} entries, expected {self._sizes[i]}")
+            self._buffer.set_arg(i, memoryview(value))
+        outputs = [np.empty(rows * cols) for rows, cols in self._shapes]
+        for i, value in enumerate(outputs):
+            self._buffer.set_res(i, memoryview(value))
+        self._evaluate()
+        results = [np.ascontiguousarray(value.reshape(shape, order="F")) for value, shape in zip(outputs, self._shapes)]
+        return results[0] if len(results) == 1 else results
 
 
 # ---------------------------------------------------------------------- whole NLPs

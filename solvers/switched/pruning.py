@@ -56,11 +56,15 @@ class PruneStats:
         Certified relative slack: ``min_{kept} x'Px <= (1 + slack) min_{all} x'Px``.
     undecided : int
         Matrices kept only because the search hit its depth or box budget.
+    points : ndarray, shape (len(keep), n), optional
+        Per kept matrix a direction where it is (nearly) the minimum, ``nan``
+        where none is known (``"sphere"`` and the 2-D arc cover; hints for the next step).
     """
 
     keep: np.ndarray
     slack: float = 0.0
     undecided: int = 0
+    points: np.ndarray | None = None
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -72,16 +76,40 @@ def forms(P: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def necessary_at_samples(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float = 0.0,
-                         relative: float = 0.0, block: int = 1024) -> np.ndarray:
-    """:func:`sampled_necessary` over the directions ``X`` (S, n), in blocks of samples."""
+                         relative: float = 0.0, block: int = 1024, return_points: bool = False):
+    """:func:`sampled_necessary` over the directions ``X`` (S, n), in blocks of samples.
+
+    With ``return_points`` also, per matrix, a sample where it wins (``nan`` rows elsewhere).
+    """
     n = X.shape[1]
     flat = P.reshape(len(P), n * n).T
-    necessary = np.zeros(len(P), dtype=bool)
+    where = np.full(len(P), -1)
     for lo in range(0, len(X), block):
         x = X[lo:lo + block]
-        necessary |= sampled_necessary((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
-                                       margin, relative)
-    return necessary
+        winner, sample = _strict_winners((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
+                                         margin, relative)
+        where[winner] = lo + sample
+    necessary = where >= 0
+    if not return_points:
+        return necessary
+    points = np.full(P.shape[:2], np.nan)
+    points[necessary] = X[where[necessary]]
+    return necessary, points
+
+
+def _strict_winners(G: np.ndarray, margin: np.ndarray | float, relative: float):
+    """Matrices beating all others at a sample of ``G`` (samples, matrices), and those samples."""
+    K = G.shape[1]
+    if K == 1:
+        return np.zeros(1, dtype=int), np.zeros(1, dtype=int)
+    rows = np.arange(len(G))
+    best = np.argmin(G, axis=1)
+    lowest = G[rows, best].copy()
+    G[rows, best] = np.inf
+    second = G.min(axis=1)
+    G[rows, best] = lowest
+    strict = np.flatnonzero(second - lowest > np.broadcast_to(margin, (K,))[best] + relative * lowest)
+    return best[strict], strict
 
 
 def sampled_necessary(G: np.ndarray, margin: np.ndarray | float = 0.0, relative: float = 0.0) -> np.ndarray:
@@ -91,18 +119,8 @@ def sampled_necessary(G: np.ndarray, margin: np.ndarray | float = 0.0, relative:
     reductions run over contiguous memory); such a matrix cannot be removed by
     any certificate with that slack, so it is kept without a test.
     """
-    K = G.shape[1]
-    if K == 1:
-        return np.ones(1, dtype=bool)
-    rows = np.arange(len(G))
-    best = np.argmin(G, axis=1)
-    lowest = G[rows, best].copy()
-    G[rows, best] = np.inf
-    second = G.min(axis=1)
-    G[rows, best] = lowest
-    strict = second - lowest > np.broadcast_to(margin, (K,))[best] + relative * lowest
-    necessary = np.zeros(K, dtype=bool)
-    necessary[best[strict]] = True
+    necessary = np.zeros(G.shape[1], dtype=bool)
+    necessary[_strict_winners(G, margin, relative)[0]] = True
     return necessary
 
 
@@ -217,11 +235,12 @@ def _local_witnesses(P: np.ndarray, candidates: np.ndarray, witnesses: np.ndarra
     return witnesses[table]
 
 
-def prune_2d(P: np.ndarray) -> PruneStats:
+def prune_2d(P: np.ndarray, hints: np.ndarray | None = None) -> PruneStats:
     """Exact pruning in 2-D by arc covering; slack 0.
 
-    Matrices that are the strict minimum at a sampled direction are necessary
-    and kept; all others are first tested at once against the necessary ones
+    Matrices that are the strict minimum at a sampled direction or at one of
+    the ``hints`` (K, 2) (``nan`` rows: none) are necessary and kept (their
+    directions are returned as ``points``); all others are first tested at once against the necessary ones
     lowest near them (:func:`_local_witnesses`), then against all necessary ones
     (covering by a subset of the kept set proves redundancy), and the rest at
     once against every matrix still alive (each without itself); those
@@ -230,7 +249,9 @@ def prune_2d(P: np.ndarray) -> PruneStats:
     """
     t = np.linspace(0.0, np.pi, int(min(max(256, 2 * len(P)), 8192)), endpoint=False)
     X = np.stack([np.cos(t), np.sin(t)], axis=1)
-    necessary = necessary_at_samples(P, X)
+    necessary, points = necessary_at_samples(P, X, return_points=True)
+    if hints is not None:
+        _mark_winners(P, hints, np.zeros(len(P)), necessary, points)
     alive = np.ones(len(P), dtype=bool)
     candidates = np.flatnonzero(~necessary)
     witnesses = np.flatnonzero(necessary)
@@ -250,7 +271,8 @@ def prune_2d(P: np.ndarray) -> PruneStats:
         alive[removed] = False
         if len(removed):
             alive[removed[~_cover_chunks(P, removed, np.flatnonzero(alive))]] = True
-    return PruneStats(np.flatnonzero(alive), 0.0)
+    keep = np.flatnonzero(alive)
+    return PruneStats(keep, 0.0, points=points[keep])
 
 
 # ----------------------------------------------------------------------------- sphere branch and bound
@@ -277,23 +299,35 @@ def _geometry(face: np.ndarray, cell: np.ndarray, per_side: int, n: int):
     return c, h
 
 
-def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, budget: int = 2_000_000):
+def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, single: bool = False,
+                budget: int = 2_000_000):
     """Per point the lowest witness and its value, and (``second``) the next lowest.
 
     ``points`` (B, n) -> ``index``, ``value`` of shape (B, 2) (a chunked matrix product).
+    With ``single`` (and not ``second``) the lowest is found in single precision
+    and its value recomputed in double: it may then be a witness within about
+    1e-6 relative of the lowest, which costs the search some splits but proves
+    nothing wrong (any witness serves a cover); only a NEEDED verdict may be
+    spurious, so the caller must re-check those.
     """
     B, n = points.shape
-    flat_w = witnesses.reshape(len(witnesses), n * n).T
     outer = (points[:, :, None] * points[:, None, :]).reshape(B, n * n)
+    flat = witnesses.reshape(len(witnesses), n * n)
     index = np.zeros((B, 2), dtype=int)
     value = np.full((B, 2), np.inf)
     step = max(1, budget // len(witnesses))
+    if single and not second:
+        flat32, outer32 = flat.T.astype(np.float32), outer.astype(np.float32)
+        for lo in range(0, B, step):
+            index[lo:lo + step, 0] = np.argmin(outer32[lo:lo + step] @ flat32, axis=1)
+        value[:, 0] = np.einsum("bk,bk->b", outer, flat[index[:, 0]])
+        return index, value
     for lo in range(0, B, step):
-        values = outer[lo:lo + step] @ flat_w
+        values = outer[lo:lo + step] @ flat.T
         rows = np.arange(len(values))
         best = np.argmin(values, axis=1)
         index[lo:lo + step, 0], value[lo:lo + step, 0] = best, values[rows, best]
-        if second and values.shape[1] > 1:
+        if values.shape[1] > 1:
             values[rows, best] = np.inf
             runner = np.argmin(values, axis=1)
             index[lo:lo + step, 1], value[lo:lo + step, 1] = runner, values[rows, runner]
@@ -331,7 +365,7 @@ def _unique_boxes(face: np.ndarray, cell: np.ndarray, per_side: int):
 
 def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, exclude=None,
                  grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000,
-                 return_points: bool = False):
+                 return_points: bool = False, single: bool = False, return_used: bool = False):
     """Branch and bound: is each candidate covered by the witnesses up to ``slack``?
 
     Parameters
@@ -348,6 +382,12 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         Split levels, and open boxes per candidate, before giving up (UNDECIDED).
     return_points : bool
         Also return, per NEEDED candidate, the direction (C, n) where it beats the witnesses.
+    single : bool
+        Find the lowest witness at box centres in single precision (faster;
+        COVERED stays rigorous, NEEDED may be spurious and must be re-checked).
+    return_used : bool
+        Also return the witnesses each candidate's cover used: pairs
+        (candidate index, witness index), two int arrays.
 
     Returns
     -------
@@ -356,19 +396,21 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
         than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
     """
-    status, points = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes)
-    return (status, points) if return_points else status
+    status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single)
+    out = (status,) + ((points,) if return_points else ()) + ((used,) if return_used else ())
+    return out if len(out) > 1 else status
 
 
-def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes):
+def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single):
     """:func:`sphere_cover`: the status and the directions where candidates were found NEEDED."""
     C, n = len(candidates), candidates.shape[1]
     points = np.full((C, n), np.nan)
     exclude = np.full(C, -1) if exclude is None else np.asarray(exclude)
     status = np.full(C, UNDECIDED)
+    used_cand, used_wit = [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
     if len(witnesses) - (exclude >= 0).astype(int).min(initial=0) <= 0:
         status[:] = NEEDED
-        return status, points
+        return status, points, (used_cand[0], used_wit[0])
     grid = grid or {2: 16, 3: 8, 4: 4}.get(n, 2)
     lam = np.linalg.eigvalsh(candidates)[:, 0] * (1.0 - 1e-9)
     guard = ROUND_OFF * n * (np.max(np.abs(candidates), axis=(1, 2)) + np.max(np.abs(witnesses)))
@@ -380,7 +422,7 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
         box_face, box_cell, box = _unique_boxes(face, cell, per_side)
         c_box, h_box = _geometry(box_face, box_cell, per_side, n)
         second = bool(np.any(exclude >= 0))
-        index, value = _two_lowest(c_box, witnesses, second)  # the lowest witness at each centre
+        index, value = _two_lowest(c_box, witnesses, second, single)  # the lowest witness at each centre
         own = index[box, 0] == exclude[row_cand]
         local = np.where(own, index[box, 1], index[box, 0])
         env_centre = np.where(own, value[box, 1], value[box, 0])
@@ -393,67 +435,97 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
         status[row_cand[needed_row]] = NEEDED
         threshold = slack * lam[row_cand] - guard[row_cand] * np.sum((np.abs(c) + h) ** 2, axis=1)
         covered_row = _upper_bound(witnesses[local] - P, c, h) <= threshold
+        used_cand.append(row_cand[covered_row])
+        used_wit.append(local[covered_row])
         open_row = ~covered_row & (status[row_cand] == UNDECIDED)
         status[np.setdiff1d(np.flatnonzero(status == UNDECIDED), row_cand[open_row])] = COVERED
         if not np.any(open_row):
-            return status, points
+            return status, points, _used(used_cand, used_wit)
         row_cand, face, cell = _split(row_cand[open_row], face[open_row], cell[open_row])
         per_side *= 2
         within = (np.bincount(row_cand, minlength=C) <= max_boxes)[row_cand]  # others stay UNDECIDED
         row_cand, face, cell = row_cand[within], face[within], cell[within]
         if len(row_cand) == 0:
-            return status, points
-    return status, points
+            return status, points, _used(used_cand, used_wit)
+    return status, points, _used(used_cand, used_wit)
 
 
-def _strict_minimum(P: np.ndarray, which: np.ndarray, x: np.ndarray, margin: np.ndarray) -> np.ndarray:
-    """Whether ``P[which[r]]`` beats every other matrix at ``x[r]`` by more than ``margin[which[r]] |x|^2``."""
-    if len(which) == 0:
-        return np.zeros(0, dtype=bool)
+def _used(cand: list, wit: list):
+    """Distinct (candidate, witness) pairs of the covers, from per-level lists."""
+    pairs = np.unique(np.column_stack([np.concatenate(cand), np.concatenate(wit)]), axis=0)
+    return pairs[:, 0], pairs[:, 1]
+
+
+def _mark_winners(P: np.ndarray, x: np.ndarray, margin: np.ndarray, necessary: np.ndarray,
+                  points: np.ndarray, block: int = 1024) -> None:
+    """At each direction ``x[r]`` (rows with ``nan`` skipped), the matrix beating all others by more
+    than ``margin |x|^2`` is necessary: mark it and record the direction (in place)."""
+    x = x[np.all(np.isfinite(x), axis=1)]
+    x = x / np.linalg.norm(x, axis=1, keepdims=True)
+    winner = np.full(len(x), -1)
     n = P.shape[1]
-    values = (x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ P.reshape(len(P), n * n).T
-    rows = np.arange(len(x))
-    own = values[rows, which].copy()
-    values[rows, which] = np.inf
-    return values.min(axis=1) - own > margin[which] * np.sum(x * x, axis=1)
+    flat = P.reshape(len(P), n * n).T
+    for lo in range(0, len(x), block):
+        chunk = x[lo:lo + block]
+        won, sample = _strict_winners((chunk[:, :, None] * chunk[:, None, :]).reshape(len(chunk), n * n) @ flat,
+                                      margin, 0.0)
+        winner[lo + sample] = won
+    found = winner >= 0
+    fresh = found & ~necessary[np.maximum(winner, 0)]
+    necessary[winner[found]] = True
+    points[winner[fresh]] = x[fresh]
 
 
-def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None) -> PruneStats:
+def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None,
+                 hints: np.ndarray | None = None) -> PruneStats:
     """Certified pruning for any ``n >= 2`` by :func:`sphere_cover` (module docstring).
 
-    1. Sampled directions: a matrix beating all others there by more than the
-       slack margin is necessary (kept, and a witness for the others).
+    1. Sampled directions, and the ``hints`` (K, n) (directions where each
+       matrix is expected to win; ``nan`` rows: none): a matrix beating all
+       others at one of them by more than the slack margin is necessary (kept,
+       and a witness for the others).
     2. All other matrices are tested at once against those witnesses; covered
-       ones are removed (covered by a subset of the kept set); one that beats
-       them at a found direction and beats every matrix there is necessary too.
+       ones are removed (covered by a subset of the kept set); at a direction
+       where one beats them, the matrix beating every other there is necessary.
     3. The rest at once against every matrix still alive (each without itself).
-    4. Removals of step 3 are re-certified against the final kept set; any that
-       fails is restored, so every removed matrix is covered by the kept set.
+    4. Removals of step 3 whose cover used a matrix removed in step 3 are
+       re-certified against the final kept set; any that fails is restored, so
+       every removed matrix is covered by the kept set.
+
+    The returned ``points`` are directions where the kept matrices win (hints
+    for the images of the next Riccati step).
     """
     n = P.shape[1]
-    lam = np.linalg.eigvalsh(P)[:, 0]
+    margin = 0.5 * slack * np.linalg.eigvalsh(P)[:, 0]
     X = sphere_directions(n, samples or {2: 1024, 3: 8192}.get(n, 16384))
-    necessary = necessary_at_samples(P, X, 0.5 * slack * lam)
+    necessary, points = necessary_at_samples(P, X, margin, return_points=True)
+    if hints is not None:
+        _mark_winners(P, hints, margin, necessary, points)
     alive = np.ones(len(P), dtype=bool)
     candidates = np.flatnonzero(~necessary)
     if len(candidates) == 0:
-        return PruneStats(np.arange(len(P)))
-    status, points = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
+        return PruneStats(np.arange(len(P)), points=points)
+    status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True, single=True)
     alive[candidates[status == COVERED]] = False
-    beats = status == NEEDED  # it beats the witnesses at points[...]: does it beat every matrix there?
-    necessary[candidates[beats][_strict_minimum(P, candidates[beats], points[beats], 0.5 * slack * lam)]] = True
+    _mark_winners(P, found[status == NEEDED], margin, necessary, points)
     rest = candidates[(status != COVERED) & ~necessary[candidates]]
     undecided = 0
     if len(rest):
         pool = np.flatnonzero(alive)
-        status = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest))
+        status, found, (cand, wit) = sphere_cover(P[rest], P[pool], slack, exclude=np.searchsorted(pool, rest),
+                                                  return_points=True, return_used=True)
         undecided = int(np.sum(status == UNDECIDED))
-        removed = rest[status == COVERED]
-        alive[removed] = False
+        points[rest] = found
+        alive[rest[status == COVERED]] = False
+        # a cover that used only matrices still alive holds against the final kept set
+        relies = np.zeros(len(rest), dtype=bool)
+        relies[cand[~alive[pool[wit]]]] = True
+        removed = rest[(status == COVERED) & relies]
         if len(removed):
             recheck = sphere_cover(P[removed], P[alive], slack)
             alive[removed[recheck != COVERED]] = True
-    return PruneStats(np.flatnonzero(alive), slack if not np.all(alive) else 0.0, undecided)
+    keep = np.flatnonzero(alive)
+    return PruneStats(keep, slack if len(keep) < len(P) else 0.0, undecided, points[keep])
 
 
 # ----------------------------------------------------------------------------- LMI / pair certificate
@@ -539,7 +611,7 @@ def prune_lmi(P: np.ndarray, eps: float) -> PruneStats:
 PRUNING = ("exact", "sphere", "dominance", "lmi")
 
 
-def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneStats:
+def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact", hints: np.ndarray | None = None) -> PruneStats:
     """Remove matrices that do not lower ``min_a x' P[a] x`` by more than ``slack``.
 
     Parameters
@@ -551,6 +623,9 @@ def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneSt
         ``"lmi"``: the step's budget). The returned ``slack`` is what was used.
     method : {"exact", "sphere", "dominance", "lmi"}
         ``"exact"``: argmin in 1-D, arc cover in 2-D (slack 0), ``"sphere"`` for n >= 3.
+    hints : ndarray, shape (K, n), optional
+        Directions where each matrix is expected to be the minimum (``nan``: unknown);
+        used by ``"sphere"`` and the 2-D arc cover to find necessary matrices without a test.
     """
     n = P.shape[1]
     if len(P) <= 1:
@@ -562,5 +637,5 @@ def prune(P: np.ndarray, slack: float = 1e-10, method: str = "exact") -> PruneSt
     if n == 1:
         return PruneStats(np.array([int(np.argmin(P[:, 0, 0]))]))
     if n == 2 and method == "exact":
-        return prune_2d(P)
-    return prune_sphere(P, slack)
+        return prune_2d(P, hints)
+    return prune_sphere(P, slack, hints=hints)

@@ -41,6 +41,7 @@ import numpy as np
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, SwitchedProblem
+from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
     Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function,
     dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
@@ -105,7 +106,9 @@ class ADPOptions:
         ``"gd"``: ``Delta w = -rate * gradient`` as (6.13)-(6.14); ``"adam"``: Adam steps of
         size ``rate`` on the same gradients.
     jit : bool
-        JIT-compile the critic and actor updates (C compiler; faster cycles, slower start).
+        Compile the critic and actor updates and the supervised and Levenberg-Marquardt fits to C
+        (:func:`sensorplan.solvers.switched.adp.functions.mapped`: one library per problem and network
+        shape, cached on disk and shared by every seed; the same numbers as without).
     cycle : {"appendix-b", "descent"}
         ``"appendix-b"``: the cycle of Appendix B (``T`` critic and ``M`` actor iterations);
         ``"descent"``: :class:`sensorplan.solvers.switched.adp.descent.DescentCycle`, the same networks
@@ -257,35 +260,58 @@ class HybridADP:
     def __init__(self, problem: ModeFunctions, options: ADPOptions, scales: Scales, seed: int = 0):
         self.problem, self.options, self.scales = problem, options, scales
         self.anchored = options.anchor == "origin" or (options.anchor == "auto" and origin_is_equilibrium(problem))
-        self.nets = network_functions(problem, scales, options.critic_hidden, options.actor_hidden,
-                                          options.mode_hidden, self.anchored)
+        self.nets = network_functions(problem, options.critic_hidden, options.actor_hidden, options.mode_hidden,
+                                      self.anchored)
+        self.s = scales.vector(problem)
+        self.terminal_gradient = terminal_gradient(problem)
         N, R = problem.N, options.n_rollouts
         self.n_samples = N * R
-        self.terminal_gradient = terminal_gradient(problem)
-        self.hamiltonian = hamiltonian_function(problem, self.nets)
-        self.policy_step = policy_step_function(problem, self.nets)
-        self.classifier = classifier_function(self.nets, problem.n_states, problem.n_modes, N)
         self.k = np.arange(N, dtype=float).reshape(1, N)
         self.last = (np.arange(N) == N - 1).astype(float).reshape(1, N)
         self.k_all, self.last_all = np.tile(self.k, R), np.tile(self.last, R)
         self.rng = np.random.default_rng(seed)
 
-    # the functions of the Appendix-B cycle only, built on first use (the descent cycle needs none of them)
+    # Every function bakes the scales in as constants (as the networks of Section 6.3 are fixed affine maps):
+    # CasADi folds constant factors (e.g. B u_scale), so an input scale would change the last bits. Built on
+    # first use; compiled (``jit``) from a template that reads the constants from an input, so that one
+    # library, cached on disk, serves every seed (see :func:`~sensorplan.solvers.switched.adp.functions.mapped`).
     @cached_property
-    def dhp_terms(self):
-        return dhp_terms_function(self.problem, self.nets).map(self.n_samples, "serial")
+    def policy_step(self):
+        return policy_step_function(self.problem, self.nets, self.s)
+
+    @cached_property
+    def hamiltonian(self):
+        return hamiltonian_function(self.problem, self.nets, self.s)
+
+    @cached_property
+    def classifier(self):
+        return NumpyFunction(classifier_function(self.nets, self.problem, self.s, self.problem.N, self.options.jit))
 
     @cached_property
     def critic_targets(self):
-        return critic_target_function(self.problem, self.nets, self.n_samples)
+        return critic_target_function(self.problem, self.nets, self.s, self.n_samples)
+
+    @cached_property
+    def dhp_terms(self):
+        return dhp_terms_function(self.problem, self.nets, self.s).map(self.n_samples, "serial")
 
     @cached_property
     def critic_gradient(self):
-        return critic_gradient_function(self.problem, self.nets, self.scales, self.n_samples, self.options.jit)
+        return NumpyFunction(critic_gradient_function(self.problem, self.nets, self.s, self.n_samples,
+                                                      self.options.jit))
 
     @cached_property
     def actor_gradient(self):
-        return actor_gradient_function(self.problem, self.nets, self.scales, self.n_samples, self.options.jit)
+        return NumpyFunction(actor_gradient_function(self.problem, self.nets, self.s, self.n_samples,
+                                                     self.options.jit))
+
+    def initial_fit(self, network: str, n_samples: int):
+        """The regression of :func:`initialise` for the ``"actor"`` or ``"critic"`` networks over ``n_samples``."""
+        p, nets = self.problem, self.nets
+        net, mlp, scale = ((nets.actor, nets.actor_net, self.scales.u_scale) if network == "actor"
+                           else (nets.critic, nets.critic_net, self.scales.lambda_scale))
+        return NumpyFunction(regression_function(net, mlp.n_weights, [p.n_states, 1], mlp.n_out, self.s, scale,
+                                                 n_samples, self.options.jit))
 
     def training_rollouts(self, w: "Weights", roll: "Rollout") -> list:
         """The rollout from ``x0`` and ``n_rollouts - 1`` from ``x0 + delta``, ``delta ~ N(0, diag(sigma s)^2)``
@@ -356,7 +382,7 @@ class HybridADP:
                 targets = self.critic_targets(w.critic, X_next, self.k_all + 1, next_mode, self.last_all, b, A)
             weighted = mask * self.sample_weights(np.asarray(targets))
             g, res = self.critic_gradient(w.critic, X, self.k_all, targets, weighted)
-            w.critic, residual = optimiser.step(w.critic, np.asarray(g)), float(res)
+            w.critic, residual = optimiser.step(w.critic, g), res.item()
         return residual
 
     def sample_weights(self, targets: np.ndarray) -> np.ndarray:
@@ -403,7 +429,7 @@ class HybridADP:
         K = self.k
         w.mode = _adam(lambda wa: self.classifier(wa, X, XI, K, labels), w.mode,
                        self.options.classifier_iterations)
-        predicted = np.array([np.argmax(np.asarray(self.nets.mode(X[:, k], XI[:, k], k, w.mode)).ravel())
+        predicted = np.array([np.argmax(np.asarray(self.nets.mode(X[:, k], XI[:, k], k, w.mode, self.s)).ravel())
                               for k in range(self.problem.N)])
         return float(np.mean(predicted == np.argmax(labels, axis=0)))
 
@@ -561,15 +587,14 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tupl
                 nets.mode_net.initial_weights(rng))
     XS, KS = samples.T, times.reshape(1, S)
     if gains is not None:
-        fit = regression_function(nets.actor, nets.actor_net.n_weights, [n, 1], functions.n_controls,
-                                      learner.scales.u_scale, S)
+        fit = learner.initial_fit("actor", S)
         for nu in range(E):
             target = -(gains[nu] @ XS)
             w.actor[:, nu] = _adam(lambda wc: fit(wc, XS, KS, target), w.actor[:, nu], options.init_iterations)
     x = ca.SX.sym("x", n)
     phi_x = ca.Function("phi_x", [x], [ca.gradient(functions.terminal(x), x)]).map(S)
     lam_target = np.asarray(phi_x(XS))
-    fit = regression_function(nets.critic, nets.critic_net.n_weights, [n, 1], n, learner.scales.lambda_scale, S)
+    fit = learner.initial_fit("critic", S)
     critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
