@@ -124,12 +124,16 @@ class Plan:
 
     @property
     def n_points(self) -> int:
-        return int(np.prod([len(v) for v in self.grid.values()])) if self.grid else 1
+        """Points swept: the grid's product less the study's excluded points."""
+        return len({task.point_key for task in self.tasks}) if self.tasks else 0
 
     def describe(self) -> dict:
-        return {"study": self.study.name, "version": self.study.version, "quick": self.quick,
-                "grid": self.grid, "replicates": self.replicates, "base_seed": self.base_seed,
-                "points": self.n_points, "rows": len(self.tasks)}
+        described = {"study": self.study.name, "version": self.study.version, "quick": self.quick,
+                     "grid": self.grid, "replicates": self.replicates, "base_seed": self.base_seed,
+                     "points": self.n_points, "rows": len(self.tasks)}
+        if self.study.exclude:
+            described["exclude"] = [dict(rule) for rule in self.study.exclude]
+        return described
 
 
 def study_grid(study: Study, quick: bool) -> dict:

@@ -98,11 +98,17 @@ def param_hash(study: str, version: str, key: str, replicate: int, seed: int) ->
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
+def excluded(point: Mapping[str, object], exclude: Sequence[Mapping[str, object]]) -> bool:
+    """Whether ``point`` matches every item of one of the ``exclude`` mappings."""
+    return any(all(point.get(axis) == value for axis, value in rule.items()) for rule in exclude)
+
+
 def tasks(study, grid: Mapping[str, Sequence], replicates: int, base_seed: int) -> list[Task]:
-    """Every (point, replicate) of ``grid`` for ``study``, with seeds and hashes."""
+    """Every (point, replicate) of ``grid`` for ``study`` (less its ``exclude`` points), with seeds and hashes."""
     ignore = tuple(getattr(study, "seed_ignores", ()))
+    rules = tuple(getattr(study, "exclude", ()))
     out = []
-    for index, point in enumerate(expand(grid)):
+    for index, point in enumerate(p for p in expand(grid) if not excluded(p, rules)):
         key = point_key(point)
         for replicate in range(replicates):
             seed = derive_seed(study.name, point, replicate, base_seed, ignore)

@@ -58,6 +58,11 @@ class Study:
         (e.g. one Markov-chain estimate per scene): on Dask the engine keeps
         each group of rows on one worker where it can, so the computation is
         not repeated on every worker. Never changes results.
+    exclude : sequence of mappings
+        Partial points the study does not sweep: a grid point matching every
+        item of one mapping is left out (e.g. ``{"problem": "random-3d",
+        "horizon": 30}``), in the full and quick grids and under ``--set``.
+        Seeds of the other points are unchanged.
     """
 
     name: str
@@ -73,3 +78,4 @@ class Study:
     seed: int = 0
     seed_ignores: Sequence[str] = ()
     shared_by: Sequence[str] = ()
+    exclude: Sequence[Mapping[str, object]] = ()

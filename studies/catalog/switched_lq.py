@@ -14,8 +14,10 @@ each point solves the problem exactly
 forward-backward sweeps, by the convex MIQP in bonmin (time limit
 ``minlp_time_limit_s``; only up to ``MINLP_MAX_N``) and by its convex
 relaxation, and records relative gaps ``(cost - exact) / exact`` and solve
-times. 3-D sets reach thousands of matrices by N = 20 on some instances (up to
-minutes per row, more at N = 30); 4-D is left to benchmarks/bench_switched_lqr.py.
+times. 3-D instances stop at N = 20 (``exclude``): there the exact solver
+certifies every instance measured in seconds (at most ~20 s), while at N = 30 some
+value functions have tens of thousands of pieces and take many minutes
+(benchmarks/README.md); 4-D is left to benchmarks/bench_switched_lqr.py.
 """
 from __future__ import annotations
 
@@ -140,6 +142,7 @@ STUDY = Study(
     grid={"problem": ["random", "random-3d", "chapter6"], "horizon": [5, 10, 20, 30],  # 2-D N = 40: sets of thousands
           "n_states": [2]},
     quick_grid={"problem": ["random", "chapter6"], "horizon": [20], "n_states": [2]},  # no MINLP: seconds
+    exclude=({"problem": "random-3d", "horizon": 30},),
     run=run,
     replicates=20,
     quick_replicates=20,

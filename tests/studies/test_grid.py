@@ -70,3 +70,16 @@ def test_bad_set_items_raise_input_error(toy, item):
 
 def test_numpy_axis_values_are_accepted():
     assert grid.check_axis("a", list(np.array([1.0, 2.0])), "f") == [1.0, 2.0]
+
+
+def test_excluded_points_are_left_out_and_the_others_keep_their_seeds(toy):
+    import dataclasses
+
+    trimmed = dataclasses.replace(toy, exclude=({"omega": 3, "damping": 0.3},))
+    full = engine.make_plan(toy, set_items=["omega=2,3", "damping=0.1,0.3"])
+    plan = engine.make_plan(trimmed, set_items=["omega=2,3", "damping=0.1,0.3"])
+    kept = {(t.point_key, t.replicate): (t.seed, t.param_hash) for t in full.tasks}
+    assert all(not (t.point["omega"] == 3 and t.point["damping"] == 0.3) for t in plan.tasks)
+    assert len(plan.tasks) == len(full.tasks) * 3 // 4 and plan.n_points == 3 and full.n_points == 4
+    assert all(kept[(t.point_key, t.replicate)] == (t.seed, t.param_hash) for t in plan.tasks)
+    assert plan.describe()["exclude"] == [{"omega": 3, "damping": 0.3}]
