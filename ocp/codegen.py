@@ -34,6 +34,7 @@ on stderr (once per process) and uses the virtual machine.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import shlex
@@ -50,6 +51,10 @@ import numpy as np
 __all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
+#: Tune for this machine's processor (vector instructions; still no FMA contraction or fast-math, so the same
+#: IEEE operations in the same order). The cache key then includes what it resolves to (:func:`native_target`),
+#: so a shared cache never hands one machine's library to a processor without its instructions.
+NATIVE = "-march=native"
 
 
 def cache_dir() -> Path:
@@ -73,13 +78,17 @@ def compiled(function: ca.Function, max_instructions: int = 10_000, flags: tuple
         return function
     if function.n_instructions() > max_instructions:
         return function
+    target = native_target(compiler) if NATIVE in flags else ""
+    if NATIVE in flags and not target:
+        flags = tuple(flag for flag in flags if flag != NATIVE)
     name = function.name()
     with tempfile.TemporaryDirectory() as scratch:
         generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         generator.add(function)
         generator.generate(scratch + os.sep)
         source = Path(scratch, f"{name}.c").read_text()
-        key = hashlib.sha256("\n".join([ca.__version__, compiler, *flags, source]).encode()).hexdigest()[:20]
+        identity = "\n".join([ca.__version__, compiler, *flags, target, source])
+        key = hashlib.sha256(identity.encode()).hexdigest()[:20]
         library = cache_dir() / f"{name}_{key}.so"
         with _building(library) if not library.is_file() else contextlib.nullcontext():
             if not library.is_file():
@@ -91,6 +100,20 @@ def compiled(function: ca.Function, max_instructions: int = 10_000, flags: tuple
                     return function  # a broken toolchain costs speed, never results
                 os.replace(partial, library)
     return ca.external(name, str(library))
+
+
+@functools.lru_cache(maxsize=None)
+def native_target(compiler: str) -> str:
+    """A digest of the target options ``-march=native`` enables with ``compiler`` on this machine
+    (``cc -march=native -Q --help=target``); empty when the compiler does not support it."""
+    try:
+        result = subprocess.run([compiler, NATIVE, "-Q", "--help=target"], capture_output=True, text=True,
+                                timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return ""
+    if result.returncode != 0 or not result.stdout:
+        return ""
+    return hashlib.sha256(result.stdout.encode()).hexdigest()[:16]
 
 
 @contextlib.contextmanager

@@ -73,3 +73,25 @@ def test_processes_needing_one_library_at_once_compile_it_once(compiling, monkey
         t.join()
     assert len(runs) == 1 and all(r.class_name() == "External" for r in results)
     assert len(list(compiling.rglob("*.so"))) == 1
+
+
+def test_native_flags_key_the_library_by_the_machine_and_keep_the_bits(compiling, monkeypatch):
+    ws, _ = concave_obstacle()
+    machine = controller.team_step(controller.closed_loop_for(ws).step, 1)
+    native = ("-O2", codegen.NATIVE, "-shared", "-fPIC", "-ffp-contract=off")
+    def libraries():
+        return len(list(compiling.rglob("*.so")))
+
+    before = libraries()
+    fast = codegen.compiled(machine, flags=native)
+    assert libraries() == before + 1
+    rng = np.random.default_rng(1)
+    args = [rng.uniform(-3, 3, machine.size_in(i)) for i in range(machine.n_in())]
+    for a, b in zip(machine(*args), fast(*args)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    monkeypatch.setattr(codegen, "native_target", lambda compiler: "another-processor")
+    codegen.compiled(machine, flags=native)  # another machine's processor: its own library
+    assert libraries() == before + 2
+    monkeypatch.setattr(codegen, "native_target", lambda compiler: "")
+    plain = codegen.compiled(machine, flags=native)  # no -march=native support: compiled without it
+    assert plain.class_name() == "External" and libraries() == before + 3

@@ -43,8 +43,9 @@ def mapped(sample: ca.Function, n: int, reduce_in: list, reduce_out: list, jit: 
     return sample.map("map", "serial", n, reduce_in, reduce_out)
 
 
-#: -O2: ~25% faster than -O1 on the critic update (evaluated ~4000 times per run), compiled once per machine.
-COMPILER_FLAGS = ("-O2", "-shared", "-fPIC", "-ffp-contract=off")
+#: -O2 and the machine's own instruction set (``codegen.NATIVE``): faster than -O1 on the critic update
+#: (evaluated ~4000 times per run), compiled once per machine; still bit for bit the virtual machine.
+COMPILER_FLAGS = ("-O2", codegen.NATIVE, "-shared", "-fPIC", "-ffp-contract=off")
 #: Largest per-sample function compiled (the critic fit of the sensor has ~16 000 instructions, ~10 s of gcc).
 MAX_COMPILED_INSTRUCTIONS = 40_000
 
