@@ -14,6 +14,7 @@ import dataclasses
 import importlib.util
 import json
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -25,8 +26,10 @@ TESTS = Path(__file__).resolve().parents[1] / "tests"
 
 
 def load_reference(family: str, name: str):
-    spec = importlib.util.spec_from_file_location(f"{family}_{name}", TESTS / family / f"{name}.py")
+    """The slow reference module ``tests/<family>/<name>.py`` (registered, as dataclasses look it up)."""
+    spec = importlib.util.spec_from_file_location(f"{family.replace('/', '_')}_{name}", TESTS / family / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 
@@ -149,17 +152,6 @@ def bench_chain(repeats: int) -> dict:
     assert all(a.target == b.target and np.array_equal(a.end, b.end) for a, b in zip(fast, slow))
     return {"kernel": "escape-chain convergence", "size": f"200 milestones, {loop.team.class_name()}",
             "fast_s": fast_s, "reference_s": slow_s}
-def load_adp_reference():
-    """The pre-speed-work hybrid ADP learner (its dataclasses need their module registered)."""
-    import sys
-
-    spec = importlib.util.spec_from_file_location("switched_reference_adp", TESTS / "switched" / "adp" / "reference_adp.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 def _same_adp_run(fast, slow) -> bool:
     return ([h.as_dict() for h in fast.history] == [h.as_dict() for h in slow.history]
             and all(np.array_equal(getattr(fast.weights, part), getattr(slow.weights, part))
@@ -173,7 +165,7 @@ def bench_adp_chapter6(repeats: int) -> dict:
     from sensorplan.solvers.switched.adp.hybrid import hybrid_adp
     from sensorplan.studies.catalog.hybrid_adp import options_for
 
-    reference = load_adp_reference()
+    reference = load_reference("switched/adp", "reference_adp")
     options = dataclasses.replace(options_for({"horizon": 100, "variant": "default", "learning_rate": 5e-2,
                                                "critic_width": 30}), max_cycles=2)
     lq = chapter6_example(N=100)
@@ -191,7 +183,7 @@ def bench_adp_sensor(repeats: int) -> dict:
     from sensorplan.models.switched_nonlinear import SwitchedSensor
     from sensorplan.solvers.switched.adp.hybrid import hybrid_adp, preset
 
-    reference = load_adp_reference()
+    reference = load_reference("switched/adp", "reference_adp")
     options = preset("descent", init="constant", init_control=(0.5, 0.0), max_cycles=2, tol=0.0, jit=True)
     sensor = SwitchedSensor()
     hybrid_adp(sensor, options, seed=0)
@@ -211,7 +203,7 @@ def bench_adp_jacobian(repeats: int) -> dict:
     from sensorplan.solvers.switched.adp.descent import DescentCycle
     from sensorplan.solvers.switched.adp.hybrid import initialise, preset
 
-    reference = load_adp_reference()
+    reference = load_reference("switched/adp", "reference_adp")
     options = preset("descent", init="constant", init_control=(0.5, 0.0), jit=True)
     learner, w = initialise(SwitchedSensor(), options, seed=3)
     fast_fit = DescentCycle(learner).critic_fit

@@ -13,7 +13,10 @@ Property tests that draw an example per CasADi or scipy evaluation take their ex
 Hypothesis profile: ``default`` (the default run) or ``slow`` (more examples; ``pytest -m slow
 --hypothesis-profile=slow``, or ``HYPOTHESIS_PROFILE=slow``).
 """
+import importlib.util
 import os
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -25,6 +28,22 @@ settings.register_profile("slow", max_examples=150)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 WORKERS = 2
+
+
+def _load_reference(test_file: str, name: str):
+    folder = Path(test_file).parent
+    spec = importlib.util.spec_from_file_location(f"{folder.name}_{name}", folder / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def load_reference():
+    """``load_reference(__file__, "reference_x")``: the frozen slow reference module kept beside a family's
+    tests (``tests/<family>/reference_x.py``); each fast kernel is checked against its reference."""
+    return _load_reference
 
 
 @pytest.hookimpl(tryfirst=True)

@@ -7,9 +7,6 @@ Reference: the same functions called through ``DM``, compiled per seed by CasADi
 evaluated by the virtual machine.
 """
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -28,13 +25,8 @@ SENSOR = dict(critic_hidden=(8, 8), actor_hidden=(6, 6), mode_hidden=(4,), n_ini
 
 
 @pytest.fixture(scope="module")
-def reference():
-    path = Path(__file__).with_name("reference_adp.py")
-    spec = importlib.util.spec_from_file_location("switched_reference_adp", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
+def reference(load_reference):
+    return load_reference(__file__, "reference_adp")
 
 
 def _assert_same_run(fast, slow):
