@@ -29,5 +29,5 @@ def test_dynamics_function_is_the_selected_mode_and_the_convex_combination():
     x, u = np.array([0.3, -0.7]), np.array([0.25])
     steps = [lq.A[i] @ x + lq.B[i] @ u for i in range(2)]
     for i in range(2):
-        np.testing.assert_allclose(np.ravel(f(x, u, np.eye(2)[i])), steps[i], rtol=1e-15)
-    np.testing.assert_allclose(np.ravel(f(x, u, [0.25, 0.75])), 0.25 * steps[0] + 0.75 * steps[1], rtol=1e-14)
+        np.testing.assert_allclose(f(x, u, np.eye(2)[i]).full().ravel(), steps[i], rtol=1e-15)
+    np.testing.assert_allclose(f(x, u, [0.25, 0.75]).full().ravel(), 0.25 * steps[0] + 0.75 * steps[1], rtol=1e-14)
