@@ -410,8 +410,8 @@ def run_plans(jobs: Sequence[tuple[Plan, object]], client=None, resume: bool = T
             sweep.open()
             yield sweep.finish()
     except SchedulerLost as exc:
-        sweep = next((s for s in sweeps if s.store is not None), sweeps[0])
-        kept = len(sweep.store.statuses(sweep.plan.study.name)) if sweep.store is not None else 0
+        sweep = next(s for s in sweeps if s.store is not None)  # rows are submitted only from open sweeps
+        kept = len(sweep.store.statuses(sweep.plan.study.name))
         raise InputError("--scheduler", f"lost the Dask scheduler ({exc}): {kept} rows stored in {sweep.folder}; "
                                         "rerun to resume") from None
     finally:
@@ -460,7 +460,6 @@ class _Sweep:
             self.end = time.perf_counter()
 
     def finish(self) -> Outcome:
-        self.progress.close()
         wall = self.end - self.start
         self.store.finish_run(self.run_id, wall)
         try:

@@ -58,6 +58,10 @@ class Convergence:
     settled: bool
 
 
+#: Control period of the closed loop in every escape run (s): the 20 Hz loop of 5.1.
+LOOP_DT = 0.05
+
+
 def converge(loop: ClosedLoop, workspace: Workspace, q, settling: Settling = Settling()) -> Convergence:
     """Run the IP controller from the milestone ``q = [x, y, theta]`` at rest until it measures
     a target, settles, or ``settling.t_max`` s have passed.
@@ -69,7 +73,7 @@ def converge(loop: ClosedLoop, workspace: Workspace, q, settling: Settling = Set
     xi, beta = goals_from(workspace, loop.robot, q[:2])
     chi = np.r_[q[:3], 0.0]
     elapsed = 0.0
-    dt = 0.05  # the 20 Hz loop of 5.1
+    dt = LOOP_DT
     steps = int(round(settling.window / dt))
     while True:
         tr = simulate(loop, workspace, chi, t_final=settling.chunk, dt=dt, xi=xi, beta=beta,
@@ -106,7 +110,7 @@ class _BatchedRuns:
 
     def __init__(self, loop: ClosedLoop, workspace: Workspace, settling: Settling, width: int):
         self.loop, self.ws, self.settling, self.K = loop, workspace, settling, width
-        self.dt = 0.05  # the 20 Hz loop of 5.1, as in converge
+        self.dt = LOOP_DT
         self.n = int(round(settling.chunk / self.dt))
         self.window = int(round(settling.window / self.dt))
         f = loop.team.map(width)
