@@ -27,6 +27,17 @@ command, and creates the ``nlpsol`` from it. :class:`~sensorplan.ocp.OCP`
 passes its mapped transcription (one stage function and its derivatives
 looped over the horizon, on a graph of a constant number of nodes), which keeps
 the C small (Van der Pol at N = 200: 0.5 MB, ~1.2 s of compiler CPU time).
+NLPs that differ only in their literal constants (a study's grid cells: a
+sensor's opening angle and radius baked into the cost and its derivatives)
+share one compiled object: the generated C has every literal of the
+expression code (``a7=1.0471975511965976e+00;``) replaced by a read of a
+constants array defined in a second, tiny translation unit, so the object is
+keyed by the C of the instruction structure alone and compiled once, and each
+NLP's library is that object linked with its own constants (a fraction of a
+second). The operations, their order and the numbers are those of the
+directly compiled C, so the results are bit for bit the same. Cells whose
+constants let CasADi simplify differently (a factor that happens to be 1 or 2)
+have a different structure and get their own object.
 ``OCP.solve`` compiles by default (:func:`compiled_by_default`: unless
 ``SENSORPLAN_COMPILE=0``); without a working compiler it says so in one line
 on stderr (once per process) and uses the virtual machine.
@@ -37,6 +48,7 @@ import contextlib
 import functools
 import hashlib
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -267,24 +279,87 @@ def _shapes_the_code(plugin: str, key: str) -> bool:
 
 
 def _build_library(generator: ca.Function, library: Path, compiler: list[str]) -> bool:
-    """Generate and compile the solver's functions into ``library`` (atomic rename); False on failure."""
+    """Generate the solver's functions and link ``library`` from the compiled object of their instruction
+    structure (compiled here unless cached) and their constants (atomic rename); False on failure."""
     library.parent.mkdir(parents=True, exist_ok=True)
+    code = ca.CodeGenerator("nlp.c")
+    code.add(generator.oracle())  # "nlp": the library's entry point; then the derivatives the plugin uses
+    for function in generator.get_function():
+        code.add(generator.get_function(function))
+    structure, literals = constants_as_data(code.dump())
     with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build_") as folder:
-        source = "nlp.c"
-        code = ca.CodeGenerator(source)
-        code.add(generator.oracle())  # "nlp": the library's entry point; then the derivatives the plugin uses
-        for function in generator.get_function():
-            code.add(generator.get_function(function))
-        code.generate(folder + os.sep)
+        obj = _structure_object(structure, compiler)
+        if obj is None:
+            return False
+        Path(folder, "constants.c").write_text(constants_source(literals))
         private = Path(folder) / library.name
-        result = subprocess.run([*compiler, *FLAGS, source, "-o", private.name], cwd=folder,
-                                capture_output=True, text=True)
-        if result.returncode != 0:
-            reason = (result.stderr.strip().splitlines() or ["no message"])[-1]
-            _warn_once(f"sensorplan.ocp: compiling the NLP failed ({reason}); "
-                       "evaluating it in CasADi's virtual machine")
+        if not _run_compiler([*compiler, *FLAGS, str(obj), "constants.c", "-o", private.name], folder):
             return False
         os.replace(private, library)
+    return True
+
+
+#: The array the templated C reads its constants from: hidden (resolved inside the library, never interposed).
+CONSTANTS = "sensorplan_nlp_constants"
+_HIDDEN = '#if defined(__GNUC__)\n__attribute__((visibility("hidden")))\n#endif\n'
+#: A literal constant of CasADi's SX code (``  a12=-5.2269931133496650e-01;``; ``3.`` for integers).
+_LITERAL = re.compile(r"^(  a\d+=)(-?\d+\.\d*(?:e[-+]\d+)?);$", re.MULTILINE)
+#: Where the declaration goes: after CasADi's definition of ``casadi_real``.
+_REAL = "#ifndef casadi_real\n#define casadi_real double\n#endif\n"
+
+
+def constants_as_data(source: str) -> tuple[str, list[str]]:
+    """``(structure, literals)``: CasADi-generated C with each literal constant of its SX code read from
+    :data:`CONSTANTS` (declared, defined elsewhere), and the literals in order, as written.
+
+    ``structure`` with ``literals`` put back is ``source`` character for character; without the
+    ``casadi_real`` definition to anchor the declaration the source is returned unchanged.
+    """
+    if _REAL not in source:
+        return source, []
+    literals = []
+
+    def read(match):
+        literals.append(match.group(2))
+        return f"{match.group(1)}{CONSTANTS}[{len(literals) - 1}];"
+
+    structure = _LITERAL.sub(read, source)
+    if not literals:
+        return source, []
+    declaration = f"{_HIDDEN}extern const casadi_real {CONSTANTS}[{len(literals)}];\n"
+    return structure.replace(_REAL, _REAL + declaration, 1), literals
+
+
+def constants_source(literals: list[str]) -> str:
+    """The C translation unit defining :data:`CONSTANTS` as ``literals`` (their exact text)."""
+    if not literals:
+        return "typedef int sensorplan_no_constants;\n"  # ISO C wants a declaration in every file
+    rows = ",\n".join(f"  {literal}" for literal in literals)
+    return f"{_HIDDEN}const double {CONSTANTS}[{len(literals)}] = {{\n{rows}\n}};\n"
+
+
+def _structure_object(structure: str, compiler: list[str]) -> Path | None:
+    """The compiled object of ``structure`` from the cache (compiled there under its build lock if missing)."""
+    flags = [flag for flag in FLAGS if flag != "-shared"] + ["-c"]
+    identity = "\n".join([ca.__version__, *compiler, *flags, structure])
+    obj = cache_dir() / f"nlp_structure_{hashlib.sha256(identity.encode()).hexdigest()[:32]}.o"
+    with _building(obj) if not obj.exists() else contextlib.nullcontext():
+        if not obj.exists():
+            with tempfile.TemporaryDirectory(dir=obj.parent, prefix=".build_") as folder:
+                Path(folder, "nlp.c").write_text(structure)
+                if not _run_compiler([*compiler, *flags, "nlp.c", "-o", "nlp.o"], folder):
+                    return None
+                os.replace(Path(folder, "nlp.o"), obj)
+    return obj
+
+
+def _run_compiler(command: list[str], folder: str) -> bool:
+    result = subprocess.run(command, cwd=folder, capture_output=True, text=True)
+    if result.returncode != 0:
+        reason = (result.stderr.strip().splitlines() or ["no message"])[-1]
+        _warn_once(f"sensorplan.ocp: compiling the NLP failed ({reason}); "
+                   "evaluating it in CasADi's virtual machine")
+        return False
     return True
 
 

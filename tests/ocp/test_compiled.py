@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from casadi import vertcat
 
@@ -97,3 +98,63 @@ def test_without_a_working_compiler_one_line_and_the_virtual_machine(tmp_path, c
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "virtual machine" in lines[0], result.stderr
     assert not list(tmp_path.glob("casadi/nlp_*.so"))
+
+
+def scaled_vdp(scale: float, offset: float):
+    """Van der Pol with two literal constants in its cost (a study's grid cell baked into the NLP)."""
+    from sensorplan.ocp import OCP
+
+    ocp = OCP(N=10, T=10.0)
+    x, u = ocp.state("x", 2), ocp.control("u")
+    x0 = ocp.parameter("x0", 2)
+    ocp.set_ode(vertcat((1 - x[1] ** 2) * x[0] - x[1] + u, x[0]))
+    ocp.add_stage_cost(scale * x[0] ** 2 + (x[1] - offset) ** 2 + u ** 2)
+    ocp.subject_to_initial(x == x0)
+    ocp.set_bounds(u, -1, 1)
+    return ocp
+
+
+def test_constants_as_data_puts_every_literal_back_exactly():
+    import casadi as ca
+
+    from sensorplan.ocp.codegen import CONSTANTS, constants_as_data, constants_source
+
+    nlp = scaled_vdp(0.7, 0.3).transcribe(mapped=True)
+    generator = ca.nlpsol("probe", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g})
+    code = ca.CodeGenerator("nlp.c")
+    code.add(generator.oracle())
+    for name in generator.get_function():
+        code.add(generator.get_function(name))
+    source = code.dump()
+    structure, literals = constants_as_data(source)
+    assert {0.7, 0.3} <= {float(literal) for literal in literals}
+    assert not any(f"={literal};" in structure for literal in literals)
+    declaration = next(line for line in structure.splitlines() if line.startswith("extern const"))
+    restored = structure.replace(
+        f'#if defined(__GNUC__)\n__attribute__((visibility("hidden")))\n#endif\n{declaration}\n', "")
+    for i, literal in enumerate(literals):
+        restored = restored.replace(f"={CONSTANTS}[{i}];", f"={literal};", 1)
+    assert restored == source
+    assert all(literal in constants_source(literals) for literal in literals)
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_nlps_differing_in_constants_share_one_object_and_keep_the_bits(cache, load_reference, monkeypatch, solver):
+    from sensorplan.ocp import codegen
+
+    cells = [(0.7, 0.3), (1.3, 0.45)]
+    before = set(cache.glob("casadi/nlp_structure_*.o"))
+    fast = [scaled_vdp(*cell).solve(params={"x0": [0, 1]}, solver=solver, compiled=True) for cell in cells]
+    structures = set(cache.glob("casadi/nlp_structure_*.o"))
+    assert all(s.compiled for s in fast) and len(structures - before) == 1  # one compilation, two libraries
+    assert fast[0].timings["compile_s"] > 0 and fast[1].timings["compile_s"] > 0
+    reference = load_reference(__file__, "reference_nlp_library")
+    monkeypatch.setenv("SENSORPLAN_CACHE", str(cache / "direct"))
+    monkeypatch.setattr(codegen, "_build_library", reference.build_library)
+    for cell, solution in zip(cells, fast):
+        direct = scaled_vdp(*cell).solve(params={"x0": [0, 1]}, solver=solver, compiled=True)
+        assert direct.compiled and direct.iterations == solution.iterations
+        for name in ("w", "lam_x", "lam_g"):
+            np.testing.assert_array_equal(getattr(direct, name), getattr(solution, name))
+        assert direct.cost == solution.cost
+    assert set(cache.glob("casadi/nlp_structure_*.o")) == structures
