@@ -287,10 +287,57 @@ def bench_a1(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
+def bench_nlp_library(repeats: int) -> dict:
+    """visibility-sweep's information-MPC NLP library for a new grid cell (alpha pi/6, gamma 3.5 m) on a cold
+    cache: linked from the compiled object a sibling cell of the same structure (alpha pi/12) left in the cache,
+    against compiled from its C as before. Both include building the OCP and generating the C."""
+    import math
+    import os
+    import tempfile
+
+    from sensorplan.models.tracking import TrackingParameters
+    from sensorplan.ocp import codegen
+    from sensorplan.solvers.visibility.mpc import InformationMPC
+    from sensorplan.solvers.visibility.simulation import simulate
+
+    reference = load_reference("ocp", "reference_nlp_library")
+    cell, sibling = TrackingParameters(alpha=math.pi / 6, gamma=3.5), TrackingParameters(alpha=math.pi / 12, gamma=3.5)
+    linking = codegen._build_library
+    saved = os.environ.get("SENSORPLAN_CACHE")
+    with tempfile.TemporaryDirectory() as scratch:
+        def build(folder, builder, params=cell):
+            os.environ["SENSORPLAN_CACHE"] = str(Path(scratch, folder))
+            codegen._build_library = builder
+            mpc = InformationMPC(params, horizon=3)
+            mpc.ocp.solver("ipopt", mpc.options)
+            return mpc
+
+        def linked():  # the cell's library is new every time; the sibling's structure object stays
+            for library in Path(scratch, "fast", "casadi").glob("nlp_*.so"):
+                library.unlink()
+            return build("fast", linking)
+
+        runs = iter(range(10 * repeats))
+        try:
+            build("fast", linking, sibling)  # the structure object, compiled once (outside the timing)
+            fast_s, slow_s, fast, slow = time_pair(
+                linked, lambda: build(f"direct{next(runs)}", reference.build_library), repeats)
+            loops = [simulate(mpc, params=cell, steps=40, seed=3) for mpc in (fast, slow)]  # solvers loaded
+        finally:
+            codegen._build_library = linking
+            if saved is None:
+                os.environ.pop("SENSORPLAN_CACHE", None)
+            else:
+                os.environ["SENSORPLAN_CACHE"] = saved
+    assert np.array_equal(loops[0].controls, loops[1].controls) and np.array_equal(loops[0].estimate, loops[1].estimate)
+    return {"kernel": "MPC NLP library, new cell", "size": "4 MB of C, linked vs compiled -O1", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
 BENCHES = {"dpgp": bench_dpgp, "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
            "simulate": bench_simulate, "team": bench_team, "a1": bench_a1, "adp-jacobian": bench_adp_jacobian,
            "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6, "goals": bench_goals,
-           "cells": bench_cells, "chain": bench_chain}
+           "cells": bench_cells, "chain": bench_chain, "nlp-library": bench_nlp_library}
 
 
 def main(argv=None) -> None:

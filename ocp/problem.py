@@ -301,11 +301,11 @@ class OCP:
 
     @property
     def nx(self) -> int:
-        return self.x.numel()
+        return sum(v.symbol.numel() for v in self._of("state"))
 
     @property
     def nu(self) -> int:
-        return self.u.numel()
+        return sum(v.symbol.numel() for v in self._of("control"))
 
     def _expression(self, fieldname: str, expr, allow=("state", "control", "parameter", "t", "T")) -> ca.SX:
         """Check that ``expr`` is an SX expression in the declared symbols of the kinds in ``allow``."""

@@ -28,6 +28,7 @@ from sensorplan.models.tracking import TrackingParameters, target_noise
 from sensorplan.models.unicycle import discrete_rhs
 from sensorplan.ocp.problem import OCP
 from sensorplan.solvers.visibility.controllers import Situation, inscribed_circle_offset, potential_control
+from sensorplan.solvers.visibility.simulation import unicycle_step
 
 
 def _sym2(v):
@@ -86,8 +87,8 @@ class InformationMPC:
         else:
             u_guess = np.vstack([self._previous.u[1:], self._previous.u[-1:]])
         q_guess = [np.asarray(situation.robot, float)]
-        for k in range(self.horizon):
-            q_guess.append(np.asarray(discrete_rhs(q_guess[-1], u_guess[k], self.params.dt)).ravel())
+        for k in range(self.horizon):  # (2.11)-(2.12) in floats: the same numbers as discrete_rhs
+            q_guess.append(unicycle_step(q_guess[-1], u_guess[k], self.params.dt))
         return self.ocp.solve(params=self.parameters(situation), guess={"q": np.array(q_guess), "u": u_guess},
                               options=self.options, strict=False)
 

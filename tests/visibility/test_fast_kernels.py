@@ -52,3 +52,43 @@ def test_a1_closed_loop_is_the_reference_loop(reference_a1):
     slow = simulate(reference_a1.optimized_visibility_controller, params=params, steps=40, seed=1)
     for field in ("controls", "estimate", "std", "detected", "nees"):
         assert np.array_equal(getattr(fast, field), getattr(slow, field)), field
+
+
+@pytest.mark.slow
+def test_mpc_cells_of_one_structure_link_one_object_and_keep_the_bits(load_reference, monkeypatch, tmp_path):
+    """Two grid cells whose NLPs differ only in their constants (alpha pi/12 and pi/2 at gamma 3.5 m): one
+    compiled object, and closed loops bit for bit those of libraries compiled directly from their C."""
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    from pathlib import Path
+
+    from sensorplan.ocp import codegen
+    from sensorplan.solvers.visibility.mpc import InformationMPC
+
+    monkeypatch.setenv("SENSORPLAN_COMPILE", "1")
+    cells = [TrackingParameters(alpha=math.pi / 12, gamma=3.5), TrackingParameters(alpha=math.pi / 2, gamma=3.5)]
+
+    def loops(cache):
+        monkeypatch.setenv("SENSORPLAN_CACHE", str(tmp_path / cache))
+        return [simulate(InformationMPC(params, horizon=3), params=params, steps=30, seed=5) for params in cells]
+
+    linked = loops("linked")
+    assert len(list(tmp_path.glob("linked/casadi/nlp_structure_*.o"))) == 1
+    assert len(list(tmp_path.glob("linked/casadi/nlp_*.so"))) == 2
+    reference = load_reference(str(Path(__file__).parents[1] / "ocp" / "test_compiled.py"), "reference_nlp_library")
+    monkeypatch.setattr(codegen, "_build_library", reference.build_library)
+    for fast, slow in zip(linked, loops("direct")):
+        for name in ("controls", "estimate", "std", "detected"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+
+
+def test_the_mpc_guess_in_floats_is_the_casadi_unicycle():
+    """The MPC's initial guess rolls (2.11)-(2.12) forward in Python floats: the bits of ``discrete_rhs``."""
+    from sensorplan.models.unicycle import discrete_rhs
+    from sensorplan.solvers.visibility.simulation import unicycle_step
+
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        q, u = rng.normal(size=3) * [20, 20, 4], rng.uniform(-3, 3, 2)
+        fast = unicycle_step(q, u, 0.2)
+        assert fast.tobytes() == np.asarray(discrete_rhs(q, u, 0.2), dtype=float).ravel().tobytes()
