@@ -36,8 +36,9 @@ keyed by the C of the instruction structure alone and compiled once, and each
 NLP's library is that object linked with its own constants (a fraction of a
 second). The operations, their order and the numbers are those of the
 directly compiled C, so the results are bit for bit the same. Cells whose
-constants let CasADi simplify differently (a factor that happens to be 1 or 2)
-have a different structure and get their own object.
+constants let CasADi build another graph (a factor that happens to be 1, two
+constants that happen to be equal and so share one node) have a different
+structure and get their own object.
 ``OCP.solve`` compiles by default (:func:`compiled_by_default`: unless
 ``SENSORPLAN_COMPILE=0``); without a working compiler it says so in one line
 on stderr (once per process) and uses the virtual machine.
@@ -60,7 +61,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input"]
+__all__ = ["compiled", "compiled_nlpsol", "compiled_by_default", "cache_dir", "NumpyFunction", "constants_as_input",
+           "constants_as_data"]
 
 FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 #: Tune for this machine's processor (vector instructions; still no FMA contraction or fast-math, so the same
