@@ -158,3 +158,33 @@ def test_nlps_differing_in_constants_share_one_object_and_keep_the_bits(cache, l
             np.testing.assert_array_equal(getattr(direct, name), getattr(solution, name))
         assert direct.cost == solution.cost
     assert set(cache.glob("casadi/nlp_structure_*.o")) == structures
+
+
+def test_two_cells_built_at_once_compile_their_structure_once(tmp_path, monkeypatch):
+    import threading
+
+    from sensorplan.ocp import codegen
+
+    monkeypatch.setenv("SENSORPLAN_CACHE", str(tmp_path))
+    compiles = []
+    real_run = codegen.subprocess.run
+
+    def slow_compiler(command, *args, **kwargs):
+        if "-c" in command:
+            compiles.append(command)
+            threading.Event().wait(0.5)  # a slow compile: the other cell arrives while it runs
+        return real_run(command, *args, **kwargs)
+
+    monkeypatch.setattr(codegen.subprocess, "run", slow_compiler)
+    solutions = [None, None]
+
+    def solve(i, cell):  # each thread opens the lock files itself, as another process would
+        solutions[i] = scaled_vdp(*cell).solve(params={"x0": [0, 1]}, solver="ipopt", compiled=True)
+
+    threads = [threading.Thread(target=solve, args=(i, cell)) for i, cell in enumerate([(0.7, 0.3), (1.3, 0.45)])]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(compiles) == 1 and all(s.compiled and s.success for s in solutions)
+    assert len(list(tmp_path.glob("casadi/nlp_*.so"))) == 2
