@@ -25,6 +25,7 @@ Polygons are :class:`shapely.Polygon`; everything is in metres and radians.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -68,10 +69,33 @@ class Robot:
         return Point(q[0], q[1]).buffer(self.radius, quad_segs=32)
 
     def fov_polygon(self, q) -> Polygon:
-        """``S(q)``: the FOV placed at configuration ``q = [x, y, theta]``."""
-        local = Polygon(self.fov)
-        turned = affinity.rotate(local, q[2], origin=(0.0, 0.0), use_radians=True)
-        return affinity.translate(turned, q[0], q[1])
+        """``S(q)``: the FOV placed at configuration ``q = [x, y, theta]``.
+
+        The coordinates are computed as shapely's ``affinity.rotate`` (about the origin) and
+        ``affinity.translate`` compute them, the same scalar ``math`` cosine and sine and the same
+        numpy operations in the same order, without the cost of two geometry round trips.
+        """
+        cosp, sinp = math.cos(q[2]), math.sin(q[2])
+        if abs(cosp) < 2.5e-16:  # shapely's rounding of the rotation matrix
+            cosp = 0.0
+        if abs(sinp) < 2.5e-16:
+            sinp = 0.0
+        x, y = self._fov_ring.T
+        # rotate: x' = a x + b y + xoff about the origin (0, 0), whose offsets are 0.0
+        xr = cosp * x + -sinp * y + (0.0 - 0.0 * cosp + 0.0 * sinp)
+        yr = sinp * x + cosp * y + (0.0 - 0.0 * sinp - 0.0 * cosp)
+        # translate: the identity matrix and the offset q[:2]
+        return shapely.polygons(np.stack([1.0 * xr + 0.0 * yr + q[0], 0.0 * xr + 1.0 * yr + q[1]]).T)
+
+    @cached_property
+    def _fov_ring(self) -> np.ndarray:
+        """The closed ring of the FOV's vertices (5, 2), as ``Polygon(fov).exterior.coords``."""
+        return shapely.get_coordinates(Polygon(self.fov).exterior)
+
+    @cached_property
+    def fov_array(self) -> np.ndarray:
+        """The FOV's vertices (n, 2) in the robot frame (m)."""
+        return np.asarray(self.fov, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -130,6 +154,23 @@ class Workspace:
     @cached_property
     def _shrunk_cache(self) -> dict:
         return {}
+
+    def c_obstacles(self, radius: float) -> np.ndarray:
+        """The C-obstacles (Def. 2) of a disc of ``radius`` m (object array, one per obstacle; the
+        buffers of :func:`c_obstacle`), computed once per radius: a workspace is immutable."""
+        cache = self._c_obstacle_cache
+        if radius not in cache:
+            cache[radius] = shapely.buffer(self.obstacle_array, radius, quad_segs=32)
+        return cache[radius]
+
+    @cached_property
+    def _c_obstacle_cache(self) -> dict:
+        return {}
+
+    @cached_property
+    def target_array(self) -> np.ndarray:
+        """The targets as a numpy object array (for shapely's vectorised predicates)."""
+        return np.array(self.targets, dtype=object).reshape(-1)
 
     @cached_property
     def target_circles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -203,7 +244,7 @@ def c_target_slice(target: Polygon, robot: Robot, beta: float) -> Polygon:
     pairwise vertex differences (exact for convex ``T`` and ``S``).
     """
     c, s = np.cos(beta), np.sin(beta)
-    fov = np.asarray(robot.fov) @ np.array([[c, s], [-s, c]])
+    fov = robot.fov_array @ np.array([[c, s], [-s, c]])
     tv = np.asarray(target.convex_hull.exterior.coords)[:-1]
     sums = (tv[:, None, :] - fov[None, :, :]).reshape(-1, 2)
     return shapely.MultiPoint(sums).convex_hull
@@ -266,9 +307,9 @@ def target_goal(target: Polygon, robot: Robot, x_from, workspace: Workspace | No
     piece = c_target_slice(target, robot, beta)
     if workspace is not None:
         free = piece.intersection(workspace.shrunk_bounds(robot.radius))
-        obstacles = workspace.obstacle_array
-        for obstacle in obstacles[shapely.distance(obstacles, piece) <= robot.radius]:
-            free = free.difference(c_obstacle(obstacle, robot))
+        near = shapely.distance(workspace.obstacle_array, piece) <= robot.radius
+        for blocked in workspace.c_obstacles(robot.radius)[near]:
+            free = free.difference(blocked)
         if not free.is_empty and free.area > 1e-6:
             piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
             # the free part may be non-convex: use the pole of inaccessibility

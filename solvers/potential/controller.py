@@ -33,12 +33,13 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+import shapely
 from shapely import Point
 
 from sensorplan.models import unicycle
 from sensorplan.models.angles import wrap_angle
 from sensorplan.models.errors import InputError, SolverError
-from sensorplan.models.geometry import Robot, TargetGoal, Workspace, dilated_c_target, in_c_target, target_goal
+from sensorplan.models.geometry import Robot, TargetGoal, Workspace, dilated_c_target, target_goal
 from sensorplan.models.integrators import rk4
 from sensorplan.models.potential import (PotentialParameters, classical_potential, convex_polygon_distance2,
                                          pack_convex_polygon, pack_obstacles, potential_from_distances,
@@ -376,6 +377,7 @@ class TargetFinder:
 
     def __init__(self, workspace: Workspace, robot: Robot):
         self.targets = workspace.targets
+        self.target_array = workspace.target_array
         self.robot = robot
         self.centres, self.radii = workspace.target_circles
         self.reach = float(np.max(np.linalg.norm(np.asarray(robot.fov), axis=1)))
@@ -394,7 +396,10 @@ class TargetFinder:
         if not near.any():
             return []
         cand = np.flatnonzero(near & (np.asarray(active) > 0.5))
-        return [int(i) for i in cand if in_c_target(q, self.targets[i], self.robot)]
+        if not cand.size:
+            return []
+        # in_c_target of each candidate: one FOV polygon, one vectorised intersects
+        return cand[shapely.intersects(self.robot.fov_polygon(q), self.target_array[cand])].tolist()
 
 
 @dataclass

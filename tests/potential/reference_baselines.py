@@ -7,8 +7,9 @@ import networkx as nx
 import numpy as np
 import shapely
 
-from sensorplan.solvers.potential.baselines.ird import HERE
 from sensorplan.solvers.potential.escape_chain import converge
+
+HERE = -1  # the temporary graph node of the robot's current position
 
 
 def connectivity_graph(cells):

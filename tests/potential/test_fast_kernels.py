@@ -50,7 +50,7 @@ def test_graph_plans_from_predecessors_are_the_dijkstra_paths(monkeypatch, refer
     runs = {}
     for planner in ("fast", "reference"):
         if planner == "reference":
-            monkeypatch.setattr(ird, "_plan", reference_baselines.plan)
+            monkeypatch.setattr(ird, "_plan", lambda graph, *args: reference_baselines.plan(graph.graph, *args))
         runs[planner] = [run(ws, start, assigned, 30.0, np.random.default_rng(5))
                          for run in (ird.run_ird, cell_decomposition.run_cell_decomposition)]
     for (fast_measured, fast_states), (slow_measured, slow_states) in zip(runs["fast"], runs["reference"]):

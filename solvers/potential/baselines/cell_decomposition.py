@@ -17,7 +17,7 @@ import numpy as np
 import shapely
 from shapely import GeometryType, Point
 
-from sensorplan.models.geometry import Robot, Workspace, c_obstacle, target_goal
+from sensorplan.models.geometry import Robot, Workspace, target_goal
 from sensorplan.solvers.potential.baselines.ird import follow_graph
 
 LINESTRING, MULTILINESTRING = int(GeometryType.LINESTRING), int(GeometryType.MULTILINESTRING)
@@ -27,7 +27,7 @@ def decompose(workspace: Workspace, robot: Robot, slices) -> tuple[list, list]:
     """Convex observation cells (inside the C-target ``slices``) and void cells of the free space."""
     free = workspace.bounds.buffer(-robot.radius)
     if workspace.obstacles:
-        free = free.difference(shapely.union_all([c_obstacle(o, robot) for o in workspace.obstacles]))
+        free = free.difference(shapely.union_all(list(workspace.c_obstacles(robot.radius))))
     observed = free.intersection(shapely.union_all(list(slices))) if slices else shapely.Polygon()
     void = free.difference(observed)
 

@@ -28,6 +28,7 @@ from shapely.strtree import STRtree
 
 from sensorplan.models.geometry import Robot, Workspace
 from sensorplan.solvers.potential.controller import target_goal
+from sensorplan.solvers.potential.baselines.shortest_paths import AdjacencyArrays
 from sensorplan.solvers.potential.baselines.waypoint_legs import WaypointRobot
 
 
@@ -133,10 +134,6 @@ def run_ird(workspace: Workspace, chi0, assigned, horizon: float, rng: np.random
                         p.leg_time, dt)
 
 
-#: the temporary graph node of the robot's current position
-HERE = -1
-
-
 def follow_graph(workspace: Workspace, chi0, assigned, horizon: float, G: nx.Graph, pts: np.ndarray,
                  goal_node: dict, goals: dict, w_V: float, w_D: float, leg_time: float = 8.0,
                  dt: float = 0.05, lookahead: float = 10.0, k_localise: int = 8) -> tuple[dict, np.ndarray]:
@@ -157,8 +154,9 @@ def follow_graph(workspace: Workspace, chi0, assigned, horizon: float, G: nx.Gra
     robot = WaypointRobot(workspace, chi0, assigned, dt)
     free = FreeSpace(workspace, robot.planner.robot)
     unclassified = robot.unclassified
+    graph = AdjacencyArrays(G, weight="length")
     while robot.t < horizon - dt and unclassified.any():
-        path = _plan(G, pts, robot.chi[:2], free, k_localise, unclassified, goal_node, workspace.values,
+        path = _plan(graph, pts, robot.chi[:2], free, k_localise, unclassified, goal_node, workspace.values,
                      w_V, w_D)
         if path is None:
             break  # no assigned target reachable on the graph
@@ -171,33 +169,33 @@ def follow_graph(workspace: Workspace, chi0, assigned, horizon: float, G: nx.Gra
     return robot.result()
 
 
-def _plan(G, pts, x, free: FreeSpace, k: int, unclassified, goal_node, values, w_V, w_D):
-    """``(target, waypoints (n, 2))`` maximising (4.4) from position ``x``, or None."""
+def _plan(graph: AdjacencyArrays, pts, x, free: FreeSpace, k: int, unclassified, goal_node, values, w_V, w_D):
+    """``(target, waypoints (n, 2))`` maximising (4.4) from position ``x``, or None.
+
+    ``x`` joins the graph as a temporary source linked to the nearest of its ``k`` nearest nodes
+    that it sees; the Dijkstra distances (4.2) and first predecessors are networkx's
+    (:class:`~sensorplan.solvers.potential.baselines.shortest_paths.AdjacencyArrays`).
+    """
     d = np.linalg.norm(pts - x, axis=1)
     near = np.argsort(d)[:k]
     links = [int(j) for j in near if free.segment_free(x, pts[j])] or [int(near[0])]
-    G.add_node(HERE)
-    G.add_edges_from((HERE, j, {"length": float(d[j])}) for j in links)
-    try:  # (4.2); the predecessors give the same paths as single_source_dijkstra without building them all
-        pred, dist = nx.dijkstra_predecessor_and_distance(G, HERE, weight="length")
-    finally:
-        G.remove_node(HERE)
+    dist, first = graph.dijkstra(links, [float(d[j]) for j in links])
     best, best_R = None, -np.inf
     for i in np.flatnonzero(unclassified > 0.5):
-        node = goal_node[int(i)]
-        if node in dist and w_V * values[i] - w_D * dist[node] > best_R:  # (4.4) with V(tau) = V_i (4.3)
+        node = graph.index[goal_node[int(i)]]
+        if np.isfinite(dist[node]) and w_V * values[i] - w_D * dist[node] > best_R:  # (4.4), V(tau) = V_i (4.3)
             best, best_R = int(i), w_V * values[i] - w_D * dist[node]
     if best is None:
         return None
-    return best, pts[_path_from(pred, HERE, goal_node[best])[1:]]
+    return best, pts[_path_from(first, graph.index[goal_node[best]])]
 
 
-def _path_from(pred: dict, source, node) -> list:
-    """The shortest path from ``source`` to ``node`` along the first predecessors: networkx's own
-    path (later entries are ties, and a zero-length arc can make the source a tie of a neighbour)."""
+def _path_from(first: np.ndarray, node: int) -> list:
+    """The shortest path from the source to ``node`` along the first predecessors (networkx's own
+    path; later predecessors are ties), without the source (predecessor -1)."""
     path = [node]
-    while path[-1] != source:
-        path.append(pred[path[-1]][0])
+    while first[path[-1]] != -1:
+        path.append(int(first[path[-1]]))
     return path[::-1]
 
 
