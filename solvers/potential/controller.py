@@ -28,9 +28,10 @@ along any simulated trajectory.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import casadi as ca
+import networkx as nx
 import numpy as np
 
 import shapely
@@ -145,6 +146,13 @@ class ClosedLoop:
     params: PotentialParameters
     gains: Gains
     bounds: unicycle.Bounds
+
+    @cached_property
+    def solo(self) -> ca.Function:
+        """``step`` compiled (when small enough), for one moving robot whose ``others`` stand still:
+        the moving robot's column of ``team`` without the standing robots' columns, which nobody
+        reads. Built on first use (a compilation)."""
+        return compiled(self.step)
 
 
 @lru_cache(maxsize=32)
@@ -324,6 +332,38 @@ class TeamStepper:
         self._eval()
 
 
+class SoloStepper:
+    """:class:`TeamStepper` for robot 0 moving among ``R - 1`` robots standing in place.
+
+    It evaluates :attr:`ClosedLoop.solo` for robot 0 only, with the positions of rows ``1..R-1``
+    of :attr:`chi` as its ``others`` (the inputs robot 0 has in ``team``, hence the same outputs);
+    the standing robots' rows of :attr:`out` stay zero. Row 0 of each (R, n) input and output
+    array is the function's own buffer, so only ``others`` is copied per call.
+    """
+
+    def __init__(self, loop: "ClosedLoop"):
+        f = loop.solo
+        self.R = loop.n_others + 1
+        self._buffer, self._eval = f.buffer()
+        per_robot = ("chi", "xi", "beta", "active", "slots", "was_near", "dilated", "clearance")
+        for name in per_robot:
+            setattr(self, name, np.zeros((self.R, f.nnz_in(f.index_in(name)))))
+        self.dt, self.V, self.size, self._others = (np.zeros(f.nnz_in(f.index_in(name)))
+                                                    for name in ("dt", "V", "size", "others"))
+        arrays = {name: getattr(self, name)[0] for name in per_robot}
+        arrays.update(dt=self.dt, V=self.V, size=self.size, others=self._others)
+        for i in range(f.n_in()):
+            self._buffer.set_arg(i, memoryview(arrays[f.name_in(i)]))
+        self.out = tuple(np.zeros((self.R, f.nnz_out(i))) for i in range(f.n_out()))
+        for i, a in enumerate(self.out):
+            self._buffer.set_res(i, memoryview(a[0]))
+
+    def evaluate(self) -> None:
+        """Evaluate robot 0 into row 0 of :attr:`out` (no copies)."""
+        self._others[:] = self.chi[1:, :2].ravel()
+        self._eval()
+
+
 def closed_loop_for(workspace: Workspace, n_robots: int = 1, **options) -> ClosedLoop:
     """:func:`closed_loop` sized for ``workspace`` (targets, obstacle vertices) and a team."""
     n_vertices = max([len(o.exterior.coords) - 1 for o in workspace.obstacles] + [3])
@@ -359,6 +399,12 @@ class ObstacleSlots:
         self._cache = (np.array(x[:2], float), packed)
         return packed
 
+    def never_overflows(self) -> bool:
+        """Whether no position has more than ``n_slots`` obstacles within the cutoff, so that
+        :meth:`select` can never raise: no more than ``n_slots`` obstacles lie pairwise within
+        twice the cutoff (a largest clique of that graph), as obstacles near one point must."""
+        return _never_overflows(self.obstacles, self.cutoff, self.loop.n_slots)
+
     def select(self, x) -> np.ndarray:
         """Packed obstacles for position ``x``, selected afresh (no reuse)."""
         d = np.linalg.norm(self.centres - np.asarray(x)[:2], axis=1) - self.radii
@@ -370,6 +416,30 @@ class ObstacleSlots:
                 raise SolverError("ip_controller", "too_many_obstacles",
                                   f"{len(idx)} obstacles within {self.cutoff:.1f} m; raise n_slots")
         return pack_obstacles([self.obstacles[i] for i in idx], self.loop.n_slots, self.loop.n_vertices)
+
+
+_OVERFLOW_FREE: dict = {}
+
+
+def _never_overflows(obstacles: tuple, cutoff: float, n_slots: int) -> bool:
+    """:meth:`ObstacleSlots.never_overflows`, remembered for the last few obstacle sets (by identity)."""
+    key = (id(obstacles), cutoff, n_slots)
+    known = _OVERFLOW_FREE.get(key)
+    if known is not None and known[0] is obstacles:
+        return known[1]
+    if len(obstacles) <= n_slots:
+        result = True
+    else:
+        array = np.array(obstacles, dtype=object)
+        close = shapely.distance(array[:, None], array[None, :]) <= 2 * cutoff + 1e-6  # with a rounding margin
+        graph = nx.Graph()
+        graph.add_nodes_from(range(len(array)))
+        graph.add_edges_from(zip(*np.nonzero(np.triu(close, 1))))
+        result = max(len(clique) for clique in nx.find_cliques(graph)) <= n_slots
+    if len(_OVERFLOW_FREE) >= 8:
+        _OVERFLOW_FREE.pop(next(iter(_OVERFLOW_FREE)))
+    _OVERFLOW_FREE[key] = (obstacles, result)
+    return result
 
 
 class TargetFinder:
@@ -458,23 +528,25 @@ def yield_clearances(r: int, n_robots: int, clearance: float) -> np.ndarray:
 
 def simulate(loop: ClosedLoop, workspace: Workspace, chi0, t_final: float = 20.0, dt: float = 0.05,
              xi=None, beta=None, active=None, measure: bool = True, stop_when_measured: bool = False,
-             standing=None) -> Trajectory:
+             standing=None, stop_when_near: bool = False) -> Trajectory:
     """Simulate one robot under the switched controller with RK4 from ``chi0`` (5.1: ``tf = 20 s``).
 
     With ``measure`` a target is classified (and switched off in the potential) the first
     time the FOV intersects it (Def. 1); the goals are then recomputed from the current
     position. ``stop_when_measured`` ends the run at the first measurement. ``standing``
     (K, 2) are robots waiting in place, repelling by (4.15) (``loop`` built with
-    ``n_others = K``).
+    ``n_others = K``). ``stop_when_near``: see :func:`simulate_team`.
     """
     return simulate_team(loop, workspace, [chi0], t_final, dt, xi=None if xi is None else [xi],
                          beta=None if beta is None else [beta], active=active, measure=measure,
-                         stop_when_measured=stop_when_measured, standing=standing)[0]
+                         stop_when_measured=stop_when_measured, standing=standing,
+                         stop_when_near=stop_when_near)[0]
 
 
 def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float = 20.0, dt: float = 0.05,
                   xi=None, beta=None, active=None, measure: bool = True, stop_when_measured: bool = False,
-                  assigned=None, yield_clearance: float = 0.0, standing=None) -> list[Trajectory]:
+                  assigned=None, yield_clearance: float = 0.0, standing=None,
+                  stop_when_near: bool = False) -> list[Trajectory]:
     """Simulate several robots at once; each sees the others as moving obstacles (4.15).
 
     ``assigned[r]`` (optional) lists the targets robot ``r`` is attracted by (5.1, Fig. 5.1);
@@ -485,7 +557,11 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
     Goals computed here come with their dilated C-targets (4.25) for the near mode; goals
     passed as ``xi``, ``beta`` are points. ``standing`` (K, 2) are further robots that wait in
     place (e.g. while one robot escapes a local minimum): every simulated robot is repelled by
-    them through (4.15); ``loop`` is then built for ``n_others = R - 1 + K``.
+    them through (4.15); ``loop`` is then built for ``n_others = R - 1 + K``. ``stop_when_near``
+    ends the run at the first step at which a moving robot is in the near mode (4.27), for callers
+    that use a run only up to there: its steps are those of the full run, which could only differ
+    by raising at a later step for too many obstacles near a position, so it applies only when the
+    workspace rules that out (:meth:`ObstacleSlots.never_overflows`).
     """
     robot = loop.robot
     if dt <= 0 or t_final <= 0:
@@ -524,8 +600,9 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
     chis = np.array(chis + [np.r_[x, 0.0, 0.0] for x in standing])
     goals += [goals[0]] * len(standing)
     slots = [ObstacleSlots(workspace, loop) for _ in range(R)]  # one selection cache per robot
+    stop_when_near = stop_when_near and slots[0].never_overflows()
     finder = TargetFinder(workspace, robot)
-    team = TeamStepper(loop)
+    team = SoloStepper(loop) if moving == 1 and R > 1 else TeamStepper(loop)  # one robot among standing ones
     team.dt[:] = dt
     team.V[:] = workspace.values
     team.size[:] = (workspace.width, workspace.height)
@@ -573,7 +650,7 @@ def simulate_team(loop: ClosedLoop, workspace: Workspace, chi0s, t_final: float 
                         done[r] = True
                 if not remaining[r]:
                     done[r] = True
-        if k == n or done.all():
+        if k == n or done.all() or (stop_when_near and np.any(mode[:moving] > 0)):
             last = k
             break
         if replan:  # goals and the potential change: recompute this step's controls

@@ -186,7 +186,7 @@ def connect(planner: ClosedLoop, workspace: Workspace, start_chi, goal_q, t_max:
     others = np.zeros((0, 2)) if others is None else np.asarray(others, float).reshape(-1, 2)
     try:
         tr = simulate(planner, single, start_chi, t_final=t_max, xi=xi, beta=beta, measure=False,
-                      standing=others)
+                      standing=others, stop_when_near=True)  # used up to its first near step
     except SolverError:
         return None
     hit = np.flatnonzero(tr.mode > 0)

@@ -52,7 +52,8 @@ class WaypointRobot:
         (time stamped). Returns whether the leg ended at its goal (not at ``t_max``).
         """
         leg = simulate(self.planner, self._single_goal, self.chi, t_final=t_max, dt=self.dt,
-                       xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
+                       xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False,
+                       stop_when_near=not settle)  # the leg ends at its first near step unless it settles
         arrived = leg.mode > 0
         if settle:
             arrived &= np.abs(wrap_angle(leg.chi[:, 2] - heading)) <= self.heading_tolerance
