@@ -36,11 +36,15 @@ def test_cell_connectivity_graph_is_the_pairwise_reference(seed, targets, obstac
     ws, robot = scenario.workspace, Robot()
     slices = [target_goal(ws.targets[i], robot, scenario.starts[0][:2], ws).slice for i in scenario.assigned[0]]
     observed, void = cell_decomposition.decompose(ws, robot, slices)
-    fast_graph, fast_pts = cell_decomposition.connectivity_graph(observed + void)
+    pieces = sum(cell_decomposition.decompose_pieces(ws, robot, slices), [])
+    assert [t for piece, _ in pieces for t in piece] == observed + void
+    groups = np.concatenate([np.full(len(piece), k if complete else -1) for k, (piece, complete) in enumerate(pieces)])
     slow_graph, slow_pts = reference_baselines.connectivity_graph(observed + void)
-    np.testing.assert_array_equal(fast_pts, slow_pts)
-    assert list(fast_graph.nodes) == list(slow_graph.nodes)
-    assert list(fast_graph.edges(data=True)) == list(slow_graph.edges(data=True))
+    for fast_graph, fast_pts in (cell_decomposition.connectivity_graph(observed + void),
+                                 cell_decomposition.connectivity_graph(observed + void, groups.astype(int))):
+        np.testing.assert_array_equal(fast_pts, slow_pts)
+        assert list(fast_graph.nodes) == list(slow_graph.nodes)
+        assert list(fast_graph.edges(data=True)) == list(slow_graph.edges(data=True))
 
 
 def test_graph_plans_from_predecessors_are_the_dijkstra_paths(monkeypatch, reference_baselines):

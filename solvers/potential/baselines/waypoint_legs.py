@@ -59,8 +59,9 @@ class WaypointRobot:
             arrived &= np.abs(wrap_angle(leg.chi[:, 2] - heading)) <= self.heading_tolerance
         end = np.flatnonzero(arrived)
         stop = int(end[0]) if end.size else len(leg.t) - 1
+        near = self.finder.near(leg.chi[1:stop + 1, :2])  # the distance prefilter of every step at once
         for j in range(1, stop + 1):
-            for i in self.finder.seen(leg.chi[j, :3], self.unclassified):
+            for i in self.finder.seen_among(leg.chi[j, :3], self.unclassified, near[j - 1]):
                 self.measured[i] = self.t + leg.t[j]
                 self.unclassified[i] = 0.0
         self.states.extend(leg.chi[1:stop + 1])
