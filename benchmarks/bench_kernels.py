@@ -123,15 +123,17 @@ def bench_goals(repeats: int) -> dict:
 def bench_cells(repeats: int) -> dict:
     """Connectivity graph of the information cell decomposition of one treasure-hunt robot (40 targets)."""
     from sensorplan.models.geometry import Robot, target_goal
-    from sensorplan.solvers.potential.baselines.cell_decomposition import connectivity_graph, decompose
+    from sensorplan.solvers.potential.baselines.cell_decomposition import connectivity_graph, decompose_pieces
     from sensorplan.solvers.potential.treasure_hunt import draw_scenario
 
     reference = load_reference("potential", "reference_baselines")
     scenario = draw_scenario(np.random.default_rng(5), 40, 17)
     ws, robot = scenario.workspace, Robot()
     slices = [target_goal(ws.targets[i], robot, scenario.starts[0][:2], ws).slice for i in scenario.assigned[0]]
-    cells = sum(decompose(ws, robot, slices), [])
-    fast_s, slow_s, fast, slow = time_pair(lambda: connectivity_graph(cells),
+    pieces = sum(decompose_pieces(ws, robot, slices), [])
+    cells = [t for piece, _ in pieces for t in piece]
+    groups = np.concatenate([np.full(len(piece), k if complete else -1) for k, (piece, complete) in enumerate(pieces)])
+    fast_s, slow_s, fast, slow = time_pair(lambda: connectivity_graph(cells, groups.astype(int)),
                                            lambda: reference.connectivity_graph(cells), repeats)
     assert np.array_equal(fast[1], slow[1]) and list(fast[0].edges(data=True)) == list(slow[0].edges(data=True))
     return {"kernel": "cell connectivity graph", "size": f"{len(cells)} cells", "fast_s": fast_s,
@@ -152,6 +154,103 @@ def bench_chain(repeats: int) -> dict:
     assert all(a.target == b.target and np.array_equal(a.end, b.end) for a, b in zip(fast, slow))
     return {"kernel": "escape-chain convergence", "size": f"200 milestones, {loop.team.class_name()}",
             "fast_s": fast_s, "reference_s": slow_s}
+def _cell_graph(seed: int = 5):
+    """The cell-decomposition graph of one treasure-hunt robot (40 targets, 17 obstacles) and a
+    position with its links, as the CD planner builds them."""
+    from sensorplan.models.geometry import Robot, target_goal
+    from sensorplan.solvers.potential.baselines import cell_decomposition
+    from sensorplan.solvers.potential.treasure_hunt import draw_scenario
+
+    scenario = draw_scenario(np.random.default_rng(seed), 40, 17)
+    ws, robot = scenario.workspace, Robot()
+    slices = [target_goal(ws.targets[i], robot, scenario.starts[0][:2], ws).slice for i in scenario.assigned[0]]
+    graph, pts = cell_decomposition.connectivity_graph(sum(cell_decomposition.decompose(ws, robot, slices), []))
+    d = np.linalg.norm(pts - scenario.starts[0][:2], axis=1)
+    links = [int(j) for j in np.argsort(d)[:8]]
+    return graph, links, [float(d[j]) for j in links]
+
+
+def bench_dijkstra(repeats: int) -> dict:
+    """Dijkstra (4.2) from a robot's position on a cell-decomposition graph: compiled, networkx's tie
+    rule (reference: networkx's ``dijkstra_predecessor_and_distance`` with the position added)."""
+    import networkx as nx
+
+    from sensorplan.solvers.potential.baselines.shortest_paths import AdjacencyArrays
+
+    graph, links, lengths = _cell_graph()
+    arrays = AdjacencyArrays(graph)
+    arrays.dijkstra(links, lengths)  # compiled (numba's cache) before timing
+
+    def reference():
+        graph.add_edges_from((-1, j, {"length": d}) for j, d in zip(links, lengths))
+        try:
+            return nx.dijkstra_predecessor_and_distance(graph, -1, weight="length")
+        finally:
+            graph.remove_node(-1)
+
+    fast_s, slow_s, (dist, first), (pred, expected) = time_pair(lambda: arrays.dijkstra(links, lengths), reference,
+                                                                repeats)
+    assert all(float(dist[arrays.index[v]]) == d for v, d in expected.items() if v != -1)
+    assert all((-1 if first[arrays.index[v]] == -1 else arrays.nodes[first[arrays.index[v]]]) == p[0]
+               for v, p in pred.items() if v != -1)
+    return {"kernel": "graph Dijkstra", "size": f"{graph.number_of_nodes()} nodes", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_legs(repeats: int) -> dict:
+    """Roadmap-escape legs of a treasure-hunt robot with its two team mates standing (4.15): its own
+    compiled step, stopped at the first near step (reference: the team-wide step of all three, VM,
+    the full 15 s, then cut)."""
+    from sensorplan.models import geometry as geo
+    from sensorplan.solvers.potential.controller import simulate
+    from sensorplan.solvers.potential.roadmap import local_planner
+    from sensorplan.solvers.potential.treasure_hunt import draw_scenario
+
+    reference = load_reference("potential", "reference_simulation")
+    scenario = draw_scenario(np.random.default_rng(0), 27, 17)
+    ws, rng = scenario.workspace, np.random.default_rng(100)
+    single = geo.Workspace(ws.width, ws.height, ws.targets[:1], ws.obstacles, np.array([0.3]))
+    planner = local_planner(ws, n_others=2)
+    standing = scenario.starts[1:, :2]
+    legs = []
+    for _ in range(6):
+        start = np.r_[geo.free_configuration(rng, ws, geo.Robot()), 0.0]
+        legs.append((start, start[:2] + rng.uniform(-5, 5, 2), rng.uniform(-np.pi, np.pi)))
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: [simulate(planner, single, s, t_final=15.0, xi=x, beta=np.array([b]), measure=False, standing=standing,
+                          stop_when_near=True) for s, x, b in legs],
+        lambda: [reference.simulate_team(planner, single, [s], t_final=15.0, xi=[x], beta=[np.array([b])],
+                                         measure=False, standing=standing)[0] for s, x, b in legs], repeats)
+    for a, b in zip(fast, slow):
+        assert np.array_equal(a.chi, b.chi[:len(a.t)]) and np.array_equal(a.u, b.u[:len(a.t)])
+        near = np.flatnonzero(b.mode > 0)
+        assert len(a.t) == (near[0] + 1 if near.size else len(b.t))
+    return {"kernel": "escape legs, 2 standing", "size": f"6 legs, {sum(len(a.t) for a in fast)} of "
+            f"{sum(len(b.t) for b in slow)} steps, {planner.solo.class_name()}", "fast_s": fast_s, "reference_s": slow_s}
+
+
+def bench_fov(repeats: int) -> dict:
+    """Which active targets the FOV meets (Def. 1) at 2 000 poses in the densest cell: one FOV polygon
+    and one vectorised intersects (reference: affinity transforms and one test per candidate)."""
+    from sensorplan.models.geometry import Robot
+    from sensorplan.solvers.potential.controller import TargetFinder
+    from sensorplan.solvers.potential.treasure_hunt import draw_scenario
+
+    reference = load_reference("potential", "reference_geometry")
+    ws = draw_scenario(np.random.default_rng(3), 40, 17).workspace
+    finder = TargetFinder(ws, Robot())
+    rng = np.random.default_rng(1)
+    poses = np.column_stack([rng.uniform(0, 60, (2000, 2)), rng.uniform(-np.pi, np.pi, 2000)])
+    near = finder.near(poses[:, :2])
+    active = np.ones(len(ws.targets))
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: [finder.seen_among(q, active, n) for q, n in zip(poses, near)],
+        lambda: [reference.seen_among(finder, q, active, n) for q, n in zip(poses, near)], repeats)
+    assert fast == slow
+    return {"kernel": "FOV target test", "size": f"2000 poses, 40 targets, {sum(map(len, fast))} hits",
+            "fast_s": fast_s, "reference_s": slow_s}
+
+
 def _same_adp_run(fast, slow) -> bool:
     return ([h.as_dict() for h in fast.history] == [h.as_dict() for h in slow.history]
             and all(np.array_equal(getattr(fast.weights, part), getattr(slow.weights, part))
@@ -290,7 +389,8 @@ def bench_a1(repeats: int) -> dict:
 BENCHES = {"dpgp": bench_dpgp, "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
            "simulate": bench_simulate, "team": bench_team, "a1": bench_a1, "adp-jacobian": bench_adp_jacobian,
            "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6, "goals": bench_goals,
-           "cells": bench_cells, "chain": bench_chain}
+           "cells": bench_cells, "chain": bench_chain, "dijkstra": bench_dijkstra, "legs": bench_legs,
+           "fov": bench_fov}
 
 
 def main(argv=None) -> None:
