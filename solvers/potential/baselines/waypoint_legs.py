@@ -52,14 +52,16 @@ class WaypointRobot:
         (time stamped). Returns whether the leg ended at its goal (not at ``t_max``).
         """
         leg = simulate(self.planner, self._single_goal, self.chi, t_final=t_max, dt=self.dt,
-                       xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False)
+                       xi=np.asarray(goal_xy, float), beta=np.array([heading]), measure=False,
+                       stop_when_near=not settle)  # the leg ends at its first near step unless it settles
         arrived = leg.mode > 0
         if settle:
             arrived &= np.abs(wrap_angle(leg.chi[:, 2] - heading)) <= self.heading_tolerance
         end = np.flatnonzero(arrived)
         stop = int(end[0]) if end.size else len(leg.t) - 1
+        near = self.finder.near(leg.chi[1:stop + 1, :2])  # the distance prefilter of every step at once
         for j in range(1, stop + 1):
-            for i in self.finder.seen(leg.chi[j, :3], self.unclassified):
+            for i in self.finder.seen_among(leg.chi[j, :3], self.unclassified, near[j - 1]):
                 self.measured[i] = self.t + leg.t[j]
                 self.unclassified[i] = 0.0
         self.states.extend(leg.chi[1:stop + 1])
