@@ -34,10 +34,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_triangular
 
 from sensorplan.models.errors import InputError
-from sensorplan.models.gp import GaussianProcess, se_kernel
+from sensorplan.models.gp import GaussianProcess, lower_solve, se_kernel
 
 __all__ = ["KLPrecomputation", "precompute", "expected_kl", "expected_kl_levels", "expected_kl_naive",
            "MEASUREMENT_MODELS"]
@@ -108,7 +107,7 @@ def _rho_at(pre: KLPrecomputation, y: np.ndarray) -> tuple[np.ndarray, np.ndarra
         latent = 1.0 - np.sum(v**2, axis=0)  # Q - sigma_v^2 (4.58), Q = squared new diagonal entry
     else:
         r, latent = k_xy, np.ones(y.shape[0])
-    u = solve_triangular(pre.sigma1_chol, r, lower=True)
+    u = lower_solve(pre.sigma1_chol, r)
     return np.sum(u**2, axis=0), latent
 
 

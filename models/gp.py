@@ -16,12 +16,33 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import cho_solve, solve_triangular
+from scipy.linalg import LinAlgError, cho_solve, get_lapack_funcs, solve_triangular
 
 from sensorplan.models.errors import InputError
 from sensorplan.models.validation import as_array
 
-__all__ = ["se_kernel", "GaussianProcess", "fit_gp"]
+__all__ = ["se_kernel", "GaussianProcess", "fit_gp", "lower_solve"]
+
+_TRTRS = get_lapack_funcs(("trtrs",), (np.zeros((1, 1)),))[0]
+
+
+def lower_solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``chol^{-1} rhs`` for a lower triangular float64 ``chol`` (n, n) and ``rhs`` (n,) or (n, m).
+
+    The LAPACK call ``scipy.linalg.solve_triangular(chol, rhs, lower=True)`` makes (``trtrs``,
+    with a C-ordered factor passed as its transpose), so the result is the same bit for bit,
+    without that function's per-call input validation: the callers pass finite factors and
+    right-hand sides they computed (these solves run once per particle set and field).
+    """
+    if rhs.size == 0:
+        return solve_triangular(chol, rhs, lower=True)
+    if chol.flags.f_contiguous:
+        x, info = _TRTRS(chol, rhs, lower=1, trans=0)
+    else:
+        x, info = _TRTRS(chol.T, rhs, lower=0, trans=1)
+    if info > 0:
+        raise LinAlgError(f"singular matrix: resolution failed at diagonal {info - 1}")
+    return x
 
 
 def se_kernel(a, b, length_scale: float) -> np.ndarray:
@@ -81,7 +102,7 @@ class GaussianProcess:
 
     def whitened_cross(self, x) -> np.ndarray:
         """``L^{-1} K(P, x)`` with ``L`` the Cholesky factor of ``A``: shape (n, m)."""
-        return solve_triangular(self.chol, se_kernel(self.positions, x, self.length_scale), lower=True)
+        return lower_solve(self.chol, se_kernel(self.positions, x, self.length_scale))
 
     def predict(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean (3.30) and latent variance (3.31) at positions ``x``.
@@ -101,7 +122,7 @@ class GaussianProcess:
         if self.n == 0:
             return np.zeros((x.shape[0], 2)), np.ones(x.shape[0])
         kx = se_kernel(x, self.positions, self.length_scale)
-        w = solve_triangular(self.chol, kx.T, lower=True)
+        w = lower_solve(self.chol, kx.T)
         return kx @ self.alpha, np.maximum(1.0 - np.sum(w**2, axis=0), 0.0)
 
     def predict_cov(self, x) -> tuple[np.ndarray, np.ndarray]:

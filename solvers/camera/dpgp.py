@@ -16,12 +16,13 @@ measurement afterwards).
 """
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass, field
 from math import lgamma
 from typing import Sequence
 
 import numpy as np
+from numba import njit, types
+from numba.typed import List
 from scipy.linalg import solve_triangular
 
 from sensorplan.models.errors import InputError
@@ -103,28 +104,6 @@ class GibbsData:
         self.kernel = se_kernel(positions, positions, length_scale)
         self.velocities = np.vstack([item.velocities for item in items])
         self.noise_var = np.concatenate([item.noise_var for item in items])
-        self._pad_items()
-
-    def _pad_items(self) -> None:
-        """Every item's rows padded to the longest item, for densities of all items in one batch.
-
-        ``padded_rows`` (I, M) indexes the rows (0 where ``padded_mask`` is
-        False); ``padded_prior`` (I, M, M) is :meth:`prior_block` padded with
-        the identity and ``padded_velocities`` (I, M, 2) pads with zeros, so a
-        padded Gaussian has the item's density (unit diagonal, zero residual).
-        """
-        sizes = np.array([r.size for r in self.rows])
-        width = int(sizes.max())
-        self.sizes = sizes
-        self.padded_mask = np.arange(width)[None, :] < sizes[:, None]
-        self.padded_rows = np.zeros((sizes.size, width), int)
-        self.padded_rows[self.padded_mask] = np.concatenate(self.rows)
-        self.padded_prior = np.tile(np.eye(width), (sizes.size, 1, 1))
-        self.padded_velocities = np.zeros((sizes.size, width, 2))
-        for j, r in enumerate(self.slices):
-            m = self.rows[j].size
-            self.padded_prior[j, :m, :m] = self.prior_block(j)
-            self.padded_velocities[j, :m] = self.velocities[r]
 
     def log_posterior(self, groups: Sequence[Sequence[int]], alpha: float) -> float:
         """``log p(assignments, V | P)`` of a partition, a function of the partition alone.
@@ -153,115 +132,358 @@ class GibbsData:
         return _gaussian_log_density(white, chol)
 
 
-class _Cluster:
-    """One field's members with the Cholesky factor of their stacked data (immutable sampler state).
+# The collapsed Gibbs chain, compiled with numba (cached on disk).  Each field's state is the lower
+# Cholesky factor ``L`` of ``K(P, P) + diag(sigma^2)`` of its members' rows (in joining order),
+# ``proj = L^{-1} K(P, P_all)`` (the whitened kernel against every item's rows), ``white = L^{-1} V``
+# and the log predictive density of every item under it.  A joining item borders the factor with
+# its predictive factor (one step of the bordered Cholesky algorithm); a leaving item's rows are cut
+# out and the trailing block is refactored from the data (``A33 - L31 L31^T``).  The linear algebra
+# of these small blocks (at most ``max_points`` rows per item) is written as loops: no library
+# offers it without a Python call per block.
 
-    ``chol`` is the lower factor ``L`` of ``K(P, P) + diag(sigma^2)`` of the
-    members' rows (in joining order), ``proj = L^{-1} K(P, P_all)`` the
-    whitened kernel against every item's rows and ``white_v = L^{-1} V``.
-    With them a non-member's predictive (the GP conditional) is a slice and
-    two small products, and a member's leave-one-out predictive is the
-    inverse of its block of ``A^{-1} = L^{-T} L^{-1}``.  A joining item
-    borders the factor with its predictive factor (one step of the bordered
-    Cholesky algorithm); a leaving item's rows are cut out and the trailing
-    block is refactored from the data (``A33 - L31 L31^T``), both in the
-    numerically stable form.  Updates return new clusters, so the densities
-    of all items under one state are computed once, in one batch, when first
-    asked for.
+
+_INDEX_ARRAY, _VECTOR, _MATRIX = types.int64[::1], types.float64[::1], types.float64[:, ::1]
+
+
+@njit(cache=True)
+def _forward(chol, rhs):
+    """``L^{-1} rhs`` by forward substitution; ``chol`` lower triangular (n, n), ``rhs`` (n, p)."""
+    n, p = rhs.shape
+    x = np.empty((n, p))
+    for i in range(n):
+        for c in range(p):
+            x[i, c] = rhs[i, c]
+        for k in range(i):
+            f = chol[i, k]
+            for c in range(p):
+                x[i, c] -= f * x[k, c]
+        d = chol[i, i]
+        for c in range(p):
+            x[i, c] /= d
+    return x
+
+
+@njit(cache=True)
+def _lower_inverse(chol):
+    """``L^{-1}`` (lower triangular) of a lower Cholesky factor (n, n)."""
+    n = chol.shape[0]
+    x = np.zeros((n, n))
+    for i in range(n):
+        x[i, i] = 1.0 / chol[i, i]
+        for c in range(i):
+            s = 0.0
+            for k in range(c, i):
+                s -= chol[i, k] * x[k, c]
+            x[i, c] = s / chol[i, i]
+    return x
+
+
+@njit(cache=True)
+def _cholesky(a):
+    """Lower Cholesky factor of a symmetric positive definite matrix (n, n)."""
+    n = a.shape[0]
+    chol = np.zeros((n, n))
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= chol[j, k] * chol[j, k]
+        if not s > 0.0:
+            raise np.linalg.LinAlgError("Matrix is not positive definite.")
+        d = np.sqrt(s)
+        chol[j, j] = d
+        for i in range(j + 1, n):
+            t = a[i, j]
+            for k in range(j):
+                t -= chol[i, k] * chol[j, k]
+            chol[i, j] = t / d
+    return chol
+
+
+@njit(cache=True)
+def _log_density(residual, chol):
+    """``log N(residual; 0, L L^T)`` of both outputs, ``residual`` (m, 2), ``chol`` the factor (m, m)."""
+    white = _forward(chol, residual)
+    m = residual.shape[0]
+    quad, logdiag = 0.0, 0.0
+    for i in range(m):
+        quad += white[i, 0] ** 2 + white[i, 1] ** 2
+        logdiag += np.log(chol[i, i])
+    return -0.5 * quad - 2.0 * logdiag - m * np.log(2.0 * np.pi)
+
+
+@njit(cache=True)
+def _prior_block(kernel, noise_var, rows):
+    """``K(P_r, P_r) + diag(sigma_r^2)`` of the global rows ``rows``."""
+    m = rows.size
+    block = np.empty((m, m))
+    for p in range(m):
+        for q in range(m):
+            block[p, q] = kernel[rows[p], rows[q]]
+        block[p, p] += noise_var[rows[p]]
+    return block
+
+
+@njit(cache=True)
+def _log_predictive_row(members, chol, proj, white, kernel, velocities, noise_var, starts):
+    """``log p(V_j | P_j, E_k)`` of every item ``j`` under one field state, shape (I,).
+
+    Non-members condition on all members (the GP conditional from ``proj``); members on the
+    others (leave-one-out from their block ``B`` of ``A^{-1} = L^{-T} L^{-1}``: the residual is
+    ``B^{-1} (A^{-1} V)_j``, so the density is ``N(B^{-1} g; 0, B^{-1})`` with ``g = (A^{-1} V)_j``).
     """
+    n_items = starts.size - 1
+    n = chol.shape[0]
+    out = np.empty(n_items)
+    is_member = np.zeros(n_items, np.bool_)
+    for j in members:
+        is_member[j] = True
+    for j in range(n_items):
+        if is_member[j]:
+            continue
+        a, m = starts[j], starts[j + 1] - starts[j]
+        cov = np.empty((m, m))
+        residual = np.empty((m, 2))
+        for p in range(m):
+            for q in range(m):
+                s = kernel[a + p, a + q]
+                for k in range(n):
+                    s -= proj[k, a + p] * proj[k, a + q]
+                cov[p, q] = s
+            cov[p, p] += noise_var[a + p]
+            for c in range(2):
+                s = velocities[a + p, c]
+                for k in range(n):
+                    s -= proj[k, a + p] * white[k, c]
+                residual[p, c] = s
+        out[j] = _log_density(residual, _cholesky(cov))
+    inverse = _lower_inverse(chol)
+    offset = 0
+    for j in members:
+        m = starts[j + 1] - starts[j]
+        block = np.empty((m, m))
+        g = np.empty((m, 2))
+        for p in range(m):
+            for q in range(m):
+                s = 0.0
+                for k in range(offset + max(p, q), n):
+                    s += inverse[k, offset + p] * inverse[k, offset + q]
+                block[p, q] = s
+            for c in range(2):
+                s = 0.0
+                for k in range(offset + p, n):
+                    s += inverse[k, offset + p] * white[k, c]
+                g[p, c] = s
+        factor = _cholesky(block)
+        w = _forward(factor, g)
+        quad, logdiag = 0.0, 0.0
+        for i in range(m):
+            quad += w[i, 0] ** 2 + w[i, 1] ** 2
+            logdiag += np.log(factor[i, i])
+        out[j] = -0.5 * quad + 2.0 * logdiag - m * np.log(2.0 * np.pi)
+        offset += m
+    return out
 
-    def __init__(self, members: list[int], data: GibbsData, idx, chol, proj, white_v):
-        self.members, self.data, self.idx = members, data, idx
-        self.chol, self.proj, self.white_v = chol, proj, white_v
-        self._log_predictive = None  # (I,) log p(V_j | P_j, E_k less j) of every item j
 
-    @classmethod
-    def single(cls, j: int, data: GibbsData) -> "_Cluster":
-        chol = np.linalg.cholesky(data.prior_block(j))
-        r = data.slices[j]
-        proj = solve_triangular(chol, data.kernel[r], lower=True, check_finite=False)
-        white = solve_triangular(chol, data.velocities[r], lower=True, check_finite=False)
-        return cls([j], data, data.rows[j], chol, proj, white)
+@njit(cache=True)
+def _single(j, kernel, velocities, noise_var, starts):
+    """The state (rows, factor, proj, white) of a field holding item ``j`` alone."""
+    rows = np.arange(starts[j], starts[j + 1])
+    chol = _cholesky(_prior_block(kernel, noise_var, rows))
+    return rows, chol, _forward(chol, kernel[rows]), _forward(chol, velocities[rows])
 
-    def _block(self, j: int) -> tuple[int, int]:
-        position = self.members.index(j)
-        a = sum(self.data.rows[m].size for m in self.members[:position])
-        return a, a + self.data.rows[j].size
 
-    def predictive(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Mean (m, 2), covariance (m, m) and whitened cross kernel (n, m) of non-member ``j``'s velocities."""
-        data, r = self.data, self.data.slices[j]
-        cross = self.proj[:, r]
-        cov = data.kernel[r, r] + np.diag(data.noise_var[r]) - cross.T @ cross
-        return cross.T @ self.white_v, cov, cross
+@njit(cache=True)
+def _residual_rows(target, rows, left, right):
+    """``target[rows] - left^T right`` with ``left`` (n, m) and ``right`` (n, p); ``target`` indexed by row."""
+    n, m = left.shape
+    p = right.shape[1]
+    out = np.empty((m, p))
+    for i in range(m):
+        for c in range(p):
+            out[i, c] = target[rows[i], c]
+        for k in range(n):
+            f = left[k, i]
+            for c in range(p):
+                out[i, c] -= f * right[k, c]
+    return out
 
-    def _padded_predictives(self) -> tuple[np.ndarray, np.ndarray]:
-        """Predictive means (I, M, 2) and covariances (I, M, M) of every item, padded (see ``GibbsData``).
 
-        Non-members condition on all members, members on the others
-        (leave-one-out: ``cov = (A^{-1})_jj^{-1}``, ``mean = v_j - cov (A^{-1} V)_j``).
-        """
-        data = self.data
-        cross = self.proj[:, data.padded_rows] * data.padded_mask  # (n, I, M)
-        cov = data.padded_prior - np.einsum("kia,kib->iab", cross, cross)
-        mean = np.einsum("kia,kc->iac", cross, self.white_v)
-        members = np.array(self.members)
-        mask = data.padded_mask[members]
-        local = np.zeros(mask.shape, int)
-        local[mask] = np.arange(self.idx.size)  # each member's rows within the cluster (joining order)
-        inverse = solve_triangular(self.chol, np.eye(self.idx.size), lower=True, check_finite=False)  # L^{-1}
-        columns = inverse[:, local] * mask  # L^{-1} E_j, (n, members, M)
-        precision = np.einsum("kia,kib->iab", columns, columns) + (~mask)[:, :, None] * np.eye(mask.shape[1])
-        loo_cov = np.linalg.inv(precision)
-        cov[members] = loo_cov
-        mean[members] = data.padded_velocities[members] - loo_cov @ np.einsum("kia,kc->iac", columns, self.white_v)
-        return mean, cov
+@njit(cache=True)
+def _joined(rows, chol, proj, white, j, kernel, velocities, noise_var, starts):
+    """The state with item ``j`` appended: the factor bordered by ``j``'s predictive factor."""
+    n = chol.shape[0]
+    new = np.arange(starts[j], starts[j + 1])
+    m = new.size
+    cross = np.empty((n, m))
+    for k in range(n):
+        for i in range(m):
+            cross[k, i] = proj[k, new[i]]
+    cov = _prior_block(kernel, noise_var, new)
+    for p in range(m):
+        for q in range(m):
+            for k in range(n):
+                cov[p, q] -= cross[k, p] * cross[k, q]
+    factor = _cholesky(cov)
+    bordered = np.zeros((n + m, n + m))
+    bordered[:n, :n] = chol
+    bordered[n:, :n] = cross.T
+    bordered[n:, n:] = factor
+    size = proj.shape[1]
+    grown_proj = np.empty((n + m, size))
+    grown_proj[:n] = proj
+    grown_proj[n:] = _forward(factor, _residual_rows(kernel, new, cross, proj))
+    grown_white = np.empty((n + m, 2))
+    grown_white[:n] = white
+    grown_white[n:] = _forward(factor, _residual_rows(velocities, new, cross, white))
+    return np.concatenate((rows, new)), bordered, grown_proj, grown_white
 
-    def log_predictives_all(self) -> np.ndarray:
-        """``log p(V_j | P_j, E_k)`` of every item ``j`` (less ``j`` itself if a member), shape (I,)."""
-        if self._log_predictive is None:
-            data = self.data
-            mean, cov = self._padded_predictives()
-            chol = np.linalg.cholesky(cov)
-            white = np.linalg.solve(chol, data.padded_velocities - mean)
-            logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-            self._log_predictive = -0.5 * np.sum(white**2, axis=(1, 2)) - logdet - data.sizes * np.log(2 * np.pi)
-        return self._log_predictive
 
-    @staticmethod
-    def log_predictives(clusters: Sequence["_Cluster"], j: int) -> np.ndarray:
-        """``log p(V_j | P_j, E_k)`` for every cluster ``k`` (less ``j`` itself)."""
-        return np.array([c.log_predictives_all()[j] for c in clusters])
+@njit(cache=True)
+def _without(rows, chol, proj, white, a, b, kernel, velocities, noise_var):
+    """The state with the member owning cluster rows ``a .. b-1`` removed (the trailing block refactored)."""
+    n = chol.shape[0]
+    tail = rows[b:]
+    t = tail.size
+    l13 = np.ascontiguousarray(chol[b:, :a].T)  # (a, t)
+    block = _prior_block(kernel, noise_var, tail)
+    for p in range(t):
+        for q in range(t):
+            for k in range(a):
+                block[p, q] -= l13[k, p] * l13[k, q]
+    trailing = _cholesky(block)
+    size = n - (b - a)
+    cut = np.zeros((size, size))
+    cut[:a, :a] = chol[:a, :a]
+    cut[a:, :a] = l13.T
+    cut[a:, a:] = trailing
+    cut_proj = np.empty((size, proj.shape[1]))
+    cut_proj[:a] = proj[:a]
+    cut_proj[a:] = _forward(trailing, _residual_rows(kernel, tail, l13, proj[:a]))
+    cut_white = np.empty((size, 2))
+    cut_white[:a] = white[:a]
+    cut_white[a:] = _forward(trailing, _residual_rows(velocities, tail, l13, white[:a]))
+    return np.concatenate((rows[:a], tail)), cut, cut_proj, cut_white
 
-    def joined(self, j: int) -> "_Cluster":
-        """The cluster with item ``j`` appended."""
-        mean, cov, cross = self.predictive(j)
-        data, r = self.data, self.data.slices[j]
-        factor = np.linalg.cholesky(cov)
-        n, m = self.chol.shape[0], factor.shape[0]
-        chol = np.zeros((n + m, n + m))
-        chol[:n, :n], chol[n:, :n], chol[n:, n:] = self.chol, cross.T, factor
-        proj = solve_triangular(factor, data.kernel[r] - cross.T @ self.proj, lower=True, check_finite=False)
-        white = solve_triangular(factor, data.velocities[r] - mean, lower=True, check_finite=False)
-        return _Cluster(self.members + [j], data, np.concatenate([self.idx, data.rows[j]]), chol,
-                        np.vstack([self.proj, proj]), np.vstack([self.white_v, white]))
 
-    def without(self, j: int) -> "_Cluster":
-        """The cluster with member ``j`` removed (at least one member must remain)."""
-        data = self.data
-        a, b = self._block(j)
-        tail = self.idx[b:]
-        l31 = self.chol[b:, :a]
-        trailing = np.linalg.cholesky(data.kernel[np.ix_(tail, tail)] + np.diag(data.noise_var[tail]) - l31 @ l31.T)
-        proj = solve_triangular(trailing, data.kernel[tail] - l31 @ self.proj[:a], lower=True, check_finite=False)
-        white = solve_triangular(trailing, data.velocities[tail] - l31 @ self.white_v[:a], lower=True,
-                                 check_finite=False)
-        keep = np.r_[0:a, b:self.idx.size]
-        chol = self.chol[np.ix_(keep, keep)]
-        chol[a:, a:] = trailing
-        position = self.members.index(j)
-        return _Cluster(self.members[:position] + self.members[position + 1:], data, self.idx[keep], chol,
-                        np.vstack([self.proj[:a], proj]), np.vstack([self.white_v[:a], white]))
+@njit(cache=True)
+def _draw(cdf_weights, u):
+    """``bisect_right`` of the normalised cumulative of ``exp(logp - max)`` at the uniform ``u``."""
+    top = cdf_weights.max()
+    prob = np.exp(cdf_weights - top)
+    prob = prob / prob.sum()
+    cdf = np.cumsum(prob)
+    cdf /= cdf[-1]
+    k = 0
+    while k < cdf.size and cdf[k] <= u:
+        k += 1
+    return k
+
+
+@njit(cache=True)
+def _add(j, k, label, members, rows, chols, projs, whites, logps, kernel, velocities, noise_var, starts):
+    """Item ``j`` joins field ``k`` (a new field if ``k`` is the number of fields)."""
+    if k == len(members):
+        r, c, p, w = _single(j, kernel, velocities, noise_var, starts)
+        members.append(np.array([j]))
+        rows.append(r)
+        chols.append(c)
+        projs.append(p)
+        whites.append(w)
+    else:
+        r, c, p, w = _joined(rows[k], chols[k], projs[k], whites[k], j, kernel, velocities, noise_var, starts)
+        members[k] = np.append(members[k], j)
+        rows[k], chols[k], projs[k], whites[k] = r, c, p, w
+    lp = _log_predictive_row(members[k], c, p, w, kernel, velocities, noise_var, starts)
+    if k == len(logps):
+        logps.append(lp)
+    else:
+        logps[k] = lp
+    label[j] = k
+
+
+@njit(cache=True)
+def _chain(kernel, velocities, noise_var, starts, log_new, log_alpha, permutations, uniforms, burn_in, thinning,
+           samples):
+    """The Gibbs chain on pre-drawn permutations and uniforms; returns the kept partitions.
+
+    Returns ``fresh`` (samples,): whether the partition changed since the last kept one, and per
+    kept sample the members flattened in field order (samples, I) with the field sizes (samples, I).
+    """
+    n_items = starts.size - 1
+    members, rows = List.empty_list(_INDEX_ARRAY), List.empty_list(_INDEX_ARRAY)  # per field, in field order
+    chols, projs = List.empty_list(_MATRIX), List.empty_list(_MATRIX)
+    whites, logps = List.empty_list(_MATRIX), List.empty_list(_VECTOR)
+    label = np.full(n_items, -1, np.int64)
+    version, scored = 0, -1
+    fresh = np.zeros(samples, np.bool_)
+    kept = np.zeros((samples, n_items), np.int64)
+    kept_sizes = np.zeros((samples, n_items), np.int64)
+
+    for t in range(n_items):  # sequential CRP initialisation
+        j = permutations[0, t]
+        logp = np.empty(len(members) + 1)
+        for k in range(len(members)):
+            logp[k] = np.log(members[k].size) + logps[k][j]
+        logp[-1] = log_alpha + log_new[j]
+        _add(j, _draw(logp, uniforms[0, t]), label, members, rows, chols, projs, whites, logps, kernel, velocities,
+             noise_var, starts)
+        version += 1
+    for sweep in range(1, burn_in + samples * thinning + 1):
+        for t in range(n_items):
+            j = permutations[sweep, t]
+            old = label[j]
+            alone = members[old].size == 1
+            logp = np.empty(len(members) + (0 if alone else 1))
+            i = 0
+            for k in range(len(members)):
+                if alone and k == old:
+                    continue
+                logp[i] = np.log(members[k].size - (1 if k == old else 0)) + logps[k][j]
+                i += 1
+            logp[-1] = log_alpha + log_new[j]
+            k = _draw(logp, uniforms[sweep, t])
+            if k == old and not alone:
+                continue
+            version += 1
+            if alone:
+                m, r, c, p, w, lp = (members.pop(old), rows.pop(old), chols.pop(old), projs.pop(old),
+                                     whites.pop(old), logps.pop(old))
+                for i in range(n_items):
+                    if label[i] > old:
+                        label[i] -= 1
+                if k == len(members):  # a new field of its own again: the same state, now listed last
+                    members.append(m)
+                    rows.append(r)
+                    chols.append(c)
+                    projs.append(p)
+                    whites.append(w)
+                    logps.append(lp)
+                    label[j] = k
+                    continue
+            else:
+                a = 0
+                for q in members[old]:
+                    if q == j:
+                        break
+                    a += starts[q + 1] - starts[q]
+                b = a + starts[j + 1] - starts[j]
+                r, c, p, w = _without(rows[old], chols[old], projs[old], whites[old], a, b, kernel, velocities,
+                                      noise_var)
+                members[old] = members[old][members[old] != j]
+                rows[old], chols[old], projs[old], whites[old] = r, c, p, w
+                logps[old] = _log_predictive_row(members[old], c, p, w, kernel, velocities, noise_var, starts)
+            _add(j, k, label, members, rows, chols, projs, whites, logps, kernel, velocities, noise_var, starts)
+        if sweep > burn_in and (sweep - burn_in) % thinning == 0:
+            s = (sweep - burn_in) // thinning - 1
+            fresh[s] = version != scored
+            scored = version
+            i = 0
+            for k in range(len(members)):
+                kept_sizes[s, k] = members[k].size
+                for q in members[k]:
+                    kept[s, i] = q
+                    i += 1
+    return fresh, kept, kept_sizes
 
 
 def _log_crp(sizes: Sequence[int], alpha: float) -> float:
@@ -321,85 +543,35 @@ def fit_dpgp(tracks: Sequence[TrackData], rng, settings: GibbsSettings = GibbsSe
     return DPGPModel(_fit_fields(tracks, best, s), counts, s.alpha, base, labels, float(best_lp))
 
 
-def sample_assignments(data: GibbsData, rng, s: GibbsSettings, cluster_type=_Cluster):
+def sample_assignments(data: GibbsData, rng, s: GibbsSettings):
     """The Gibbs chain over assignments; returns the kept partition of highest joint posterior and its log value.
 
-    ``cluster_type`` builds and updates the per-field state (``single``,
-    ``log_predictives``, ``joined``, ``without``); the tests pass a
-    refactoring reference with the same interface.
-
-    Each draw is ``rng.choice(K + 1, p=p)`` unrolled (one ``rng.random()``
-    against the normalised cumulative ``p``, the same arithmetic, so the
-    same stream and the same choices).  The partition carries a version
-    bumped by every change: an item moved again before anything changed
-    reuses its cumulative probabilities, and a kept sample equal to the
-    last scored one reuses its score.  After burn-in most sweeps change
-    little, so most moves cost one uniform draw.
+    Item ``j`` joins field ``k`` with probability proportional to ``n_k p(V_j | P_j, E_k less j)``
+    and a new field with ``alpha p(V_j | P_j)``; each sweep visits the items in a random order.
+    Every draw of the chain is made up front, in the order the chain uses them (per sweep, and for
+    the sequential initialisation, one permutation of the items, then one uniform per item against
+    the normalised cumulative probabilities), so the compiled chain consumes ``rng`` exactly as
+    ``rng.permutation`` and ``rng.choice`` would one move at a time.  The kept samples (after
+    burn-in, every ``thinning`` sweeps) are scored by :meth:`GibbsData.log_posterior`.
     """
     n_items = len(data.slices)
-    log_new = [data.log_prior_marginal(j) for j in range(n_items)]
-    clusters: list = []
-    label = np.full(n_items, -1)
-    version = 0  # bumped whenever a cluster changes
-    cumulative: dict[int, tuple[int, list]] = {}  # item -> (version, normalised cumulative CRP probabilities)
-
-    def cumulative_of(j: int, candidates: list, sizes: list) -> list:
-        logp = np.append(np.log(sizes) + cluster_type.log_predictives(candidates, j), np.log(s.alpha) + log_new[j])
-        prob = np.exp(logp - logp.max())
-        cdf = np.cumsum(prob / prob.sum())
-        cdf /= cdf[-1]
-        return cdf.tolist()
-
-    def add(j: int, k: int) -> None:
-        nonlocal version
-        if k == len(clusters):
-            clusters.append(cluster_type.single(j, data))
-        else:
-            clusters[k] = clusters[k].joined(j)
-        label[j] = k
-        version += 1
-
-    def move(j: int) -> None:
-        """One Gibbs update of item ``j``: the CRP over the other items' fields; leaves unchanged if it stays."""
-        nonlocal version
-        old = label[j]
-        alone = len(clusters[old].members) == 1
-        cached = cumulative.get(j)
-        if cached is not None and cached[0] == version:
-            cdf = cached[1]
-        else:
-            candidates = [c for k, c in enumerate(clusters) if not (alone and k == old)]
-            sizes = [len(c.members) - (c is clusters[old]) for c in candidates]
-            cdf = cumulative_of(j, candidates, sizes)
-            cumulative[j] = (version, cdf)
-        k = bisect_right(cdf, rng.random())
-        if k == old and not alone:
-            return
-        if alone:
-            single = clusters.pop(old)
-            label[label > old] -= 1
-            if k == len(clusters):  # a new field of its own again: the same state, now listed last
-                clusters.append(single)
-                label[j] = k
-                version += 1
-                return
-        else:
-            clusters[old] = clusters[old].without(j)
-        add(j, k)
-
-    for j in rng.permutation(n_items):  # sequential CRP initialisation
-        j = int(j)
-        add(j, bisect_right(cumulative_of(j, clusters, [len(c.members) for c in clusters]), rng.random()))
-    best, best_lp, scored = None, -np.inf, -1
-    total = s.burn_in + s.samples * s.thinning
-    for sweep in range(1, total + 1):
-        for j in rng.permutation(n_items).tolist():
-            move(j)
-        if sweep > s.burn_in and (sweep - s.burn_in) % s.thinning == 0 and version != scored:
-            scored = version
-            lp = data.log_posterior([c.members for c in clusters], s.alpha)
-            if lp > best_lp:
-                best, best_lp = [list(c.members) for c in clusters], lp
+    log_new = np.array([data.log_prior_marginal(j) for j in range(n_items)])
+    sweeps = s.burn_in + s.samples * s.thinning
+    permutations = np.empty((sweeps + 1, n_items), np.int64)
+    uniforms = np.empty((sweeps + 1, n_items))
+    for sweep in range(sweeps + 1):
+        permutations[sweep] = rng.permutation(n_items)
+        uniforms[sweep] = rng.random(n_items)
+    starts = np.array([0] + [sl.stop for sl in data.slices], np.int64)
+    fresh, kept, sizes = _chain(data.kernel, data.velocities, data.noise_var, starts, log_new, float(np.log(s.alpha)),
+                                permutations, uniforms, s.burn_in, s.thinning, s.samples)
+    best, best_lp = None, -np.inf
+    for sample in np.flatnonzero(fresh):
+        bounds = np.cumsum(sizes[sample][sizes[sample] > 0])
+        groups = [part.tolist() for part in np.split(kept[sample][:bounds[-1]], bounds[:-1])]
+        lp = data.log_posterior(groups, s.alpha)
+        if lp > best_lp:
+            best, best_lp = groups, lp
     return best, best_lp
 
 

@@ -15,3 +15,8 @@ def reference_dpgp(load_reference):
 @pytest.fixture(scope="session")
 def reference_coverage(load_reference):
     return load_reference(__file__, "reference_coverage")
+
+
+@pytest.fixture(scope="session")
+def reference_dpgp_blocks(load_reference):
+    return load_reference(__file__, "reference_dpgp_blocks")

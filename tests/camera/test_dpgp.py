@@ -3,8 +3,9 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from sensorplan.models.velocity_fields import N_FIELDS, ZOOM_LEVELS, measure, simulate_trajectory, velocity
-from sensorplan.solvers.camera.dpgp import (GibbsData, GibbsSettings, TrackData, _Cluster, association_probabilities,
-                                            fit_dpgp, sample_assignments)
+from sensorplan.solvers.camera import dpgp
+from sensorplan.solvers.camera.dpgp import (GibbsData, GibbsSettings, TrackData, association_probabilities, fit_dpgp,
+                                            sample_assignments)
 
 
 def _track(field, rng, zoom=ZOOM_LEVELS[0]):
@@ -59,13 +60,46 @@ def _gibbs_data(seed, per_field=6):
     return GibbsData(tracks, GibbsSettings().length_scale)
 
 
+class _CompiledCluster:
+    """The compiled chain's field state (``_single``/``_joined``/``_without``) behind the reference's interface."""
+
+    def __init__(self, members, data, state):
+        self.members, self.data = members, data
+        self.starts = np.array([0] + [sl.stop for sl in data.slices], np.int64)
+        self.rows, self.chol, self.proj, self.white_v = state
+
+    @classmethod
+    def single(cls, j, data):
+        starts = np.array([0] + [sl.stop for sl in data.slices], np.int64)
+        return cls([j], data, dpgp._single(j, data.kernel, data.velocities, data.noise_var, starts))
+
+    def log_predictive(self, j):
+        d = self.data
+        row = dpgp._log_predictive_row(np.array(self.members), self.chol, self.proj, self.white_v, d.kernel,
+                                       d.velocities, d.noise_var, self.starts)
+        return row[j]
+
+    def joined(self, j):
+        d = self.data
+        return _CompiledCluster(self.members + [j], d, dpgp._joined(self.rows, self.chol, self.proj, self.white_v, j,
+                                                                    d.kernel, d.velocities, d.noise_var, self.starts))
+
+    def without(self, j):
+        d, position = self.data, self.members.index(j)
+        a = int(sum(d.rows[m].size for m in self.members[:position]))
+        b = a + d.rows[j].size
+        state = dpgp._without(self.rows, self.chol, self.proj, self.white_v, a, b, d.kernel, d.velocities, d.noise_var)
+        return _CompiledCluster(self.members[:position] + self.members[position + 1:], d, state)
+
+
 def test_block_updated_clusters_match_refactoring(reference_dpgp):
+    """The compiled chain's bordered / cut factors and predictive densities equal a refactoring from the data."""
     data = _gibbs_data(1)
-    fast, slow = _Cluster.single(0, data), reference_dpgp.RefactoringCluster.single(0, data)
+    fast, slow = _CompiledCluster.single(0, data), reference_dpgp.RefactoringCluster.single(0, data)
     steps = [("join", j) for j in (3, 7, 12, 20, 5)] + [("leave", j) for j in (7, 0, 20)] + [("join", 9)]
     for action, j in steps:
         if action == "join":
-            np.testing.assert_allclose(_Cluster.log_predictives([fast], j), [slow.log_predictive(j)], rtol=1e-9)
+            np.testing.assert_allclose(fast.log_predictive(j), slow.log_predictive(j), rtol=1e-9)
             fast, slow = fast.joined(j), slow.joined(j)
         else:
             fast, slow = fast.without(j), slow.without(j)
@@ -73,7 +107,19 @@ def test_block_updated_clusters_match_refactoring(reference_dpgp):
         np.testing.assert_allclose(fast.chol, slow.chol, atol=1e-10)
         np.testing.assert_allclose(fast.white_v, slow.white_v, atol=1e-10)
     for j in (1, 2, 23, 3, 12, 9):  # non-members, then leave-one-out of members
-        np.testing.assert_allclose(_Cluster.log_predictives([fast], j), [slow.log_predictive(j)], rtol=1e-9)
+        np.testing.assert_allclose(fast.log_predictive(j), slow.log_predictive(j), rtol=1e-9)
+
+
+def test_compiled_chain_equals_the_python_block_chain(reference_dpgp_blocks):
+    """The same draws, the same kept partition (fields and member order), its score and the stream's end state."""
+    for seed, per_field, settings in ((4, 3, GibbsSettings()), (5, 6, GibbsSettings(burn_in=60, samples=10)),
+                                      (6, 2, GibbsSettings(burn_in=30, samples=6, thinning=2, alpha=3.0))):
+        data = _gibbs_data(seed, per_field)
+        fast_rng, slow_rng = np.random.default_rng(seed), np.random.default_rng(seed)
+        fast = sample_assignments(data, fast_rng, settings)
+        slow = reference_dpgp_blocks.sample_assignments(data, slow_rng, settings)
+        assert fast == slow
+        assert fast_rng.bit_generator.state == slow_rng.bit_generator.state
 
 
 def test_gibbs_chain_matches_the_refactoring_reference(reference_dpgp):
