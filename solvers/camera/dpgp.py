@@ -366,6 +366,17 @@ def _without(rows, chol, proj, white, a, b, kernel, velocities, noise_var):
 
 
 @njit(cache=True)
+def _block_start(members, j, starts):
+    """The first row of member ``j``'s block within its field's rows (members in joining order)."""
+    a = starts[j] - starts[j]
+    for q in members:
+        if q == j:
+            break
+        a += starts[q + 1] - starts[q]
+    return a
+
+
+@njit(cache=True)
 def _draw(cdf_weights, u):
     """``bisect_right`` of the normalised cumulative of ``exp(logp - max)`` at the uniform ``u``."""
     top = cdf_weights.max()
@@ -461,11 +472,7 @@ def _chain(kernel, velocities, noise_var, starts, log_new, log_alpha, permutatio
                     label[j] = k
                     continue
             else:
-                a = 0
-                for q in members[old]:
-                    if q == j:
-                        break
-                    a += starts[q + 1] - starts[q]
+                a = _block_start(members[old], j, starts)
                 b = a + starts[j + 1] - starts[j]
                 r, c, p, w = _without(rows[old], chols[old], projs[old], whites[old], a, b, kernel, velocities,
                                       noise_var)
