@@ -287,7 +287,51 @@ def bench_a1(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
-BENCHES = {"dpgp": bench_dpgp, "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
+def bench_dpgp_compiled(repeats: int) -> dict:
+    """The compiled Gibbs chain against the previous Python block-updated chain, default settings 200/40/5."""
+    from sensorplan.solvers.camera.dpgp import GibbsData, GibbsSettings, sample_assignments
+    from sensorplan.solvers.camera.mission import prior_tracks
+
+    reference = load_reference("camera", "reference_dpgp_blocks")
+    settings = GibbsSettings()
+    tracks = prior_tracks("IIP", np.random.default_rng(7)) + prior_tracks("LIP", np.random.default_rng(8))
+    data = GibbsData([t.thinned(settings.max_points) for t in tracks], settings.length_scale)
+    sample_assignments(data, np.random.default_rng(0), GibbsSettings(burn_in=1, samples=1))  # load the compiled chain
+    fast_s, slow_s, fast, slow = time_pair(
+        lambda: sample_assignments(data, np.random.default_rng(1), settings),
+        lambda: reference.sample_assignments(data, np.random.default_rng(1), settings), repeats)
+    assert fast == slow, "the compiled chain left the Python block chain"
+    return {"kernel": "dpgp Gibbs chain, compiled", "size": f"{len(tracks)} tracks, 400 sweeps", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+def bench_gp_predict(repeats: int) -> dict:
+    """GP mean and variance (3.30)-(3.31) at 50 particles, 200 times: LAPACK trtrs directly vs solve_triangular."""
+    from scipy.linalg import solve_triangular
+
+    from sensorplan.models.gp import fit_gp, se_kernel
+
+    rng = np.random.default_rng(3)
+    positions = rng.uniform(0, 20, (300, 2))
+    gp = fit_gp(positions, rng.standard_normal((300, 2)), 0.05, 4.0)
+    clouds = [rng.uniform(0, 20, (50, 2)) for _ in range(200)]
+
+    def reference():
+        out = []
+        for x in clouds:
+            kx = se_kernel(x, gp.positions, gp.length_scale)
+            w = solve_triangular(gp.chol, kx.T, lower=True)
+            out.append((kx @ gp.alpha, np.maximum(1.0 - np.sum(w**2, axis=0), 0.0)))
+        return out
+
+    fast_s, slow_s, fast, slow = time_pair(lambda: [gp.predict(x) for x in clouds], reference, repeats)
+    assert all(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) for a, b in zip(fast, slow))
+    return {"kernel": "GP predict (trtrs direct)", "size": "300-point field, 200 x 50 particles", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
+BENCHES = {"dpgp": bench_dpgp, "dpgp-compiled": bench_dpgp_compiled, "gp-predict": bench_gp_predict,
+           "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
            "simulate": bench_simulate, "team": bench_team, "a1": bench_a1, "adp-jacobian": bench_adp_jacobian,
            "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6, "goals": bench_goals,
            "cells": bench_cells, "chain": bench_chain}

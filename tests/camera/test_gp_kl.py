@@ -115,3 +115,19 @@ def test_empty_gp_and_bad_input():
         expected_kl(pre, [[0.0, 0.0]], 0.0)
     with pytest.raises(InputError, match="length_scale"):
         fit_gp([[0, 0]], [[1, 1]], 0.1, -1.0)
+
+
+def test_lower_solve_is_solve_triangular_bit_for_bit():
+    """The direct LAPACK call equals scipy's solve_triangular(lower=True) for C and F factors, 1-D and 2-D sides."""
+    from scipy.linalg import solve_triangular
+
+    from sensorplan.models.gp import lower_solve
+
+    rng = np.random.default_rng(4)
+    for n, m in ((1, 1), (6, 3), (120, 50), (40, 200)):
+        a = rng.standard_normal((n, n))
+        chol = np.linalg.cholesky(a @ a.T + n * np.eye(n))
+        for factor in (chol, np.asfortranarray(chol)):
+            for rhs in (rng.standard_normal((n, m)), rng.standard_normal((m, n)).T, rng.standard_normal(n)):
+                assert np.array_equal(lower_solve(factor, rhs), solve_triangular(factor, rhs, lower=True))
+    assert lower_solve(np.eye(3), np.zeros((3, 0))).shape == (3, 0)
