@@ -10,9 +10,10 @@ joins existing field ``k`` with probability proportional to
 GP conditional marginal likelihoods of all of ``j``'s velocities (both outputs).
 
 The Gibbs sampler is written by hand: no maintained library samples DP
-mixtures of GPs.  For speed each trajectory enters the likelihoods through at
-most ``max_points`` evenly spaced measurements (the fields are fitted to every
-measurement afterwards).
+mixtures of GPs.  Its chain is compiled with numba (cached on disk beside this
+module; the first use on a fresh checkout compiles it, ~25 CPU-s).  For speed
+each trajectory enters the likelihoods through at most ``max_points`` evenly
+spaced measurements (the fields are fitted to every measurement afterwards).
 """
 from __future__ import annotations
 
