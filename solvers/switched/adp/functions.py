@@ -183,7 +183,7 @@ def dhp_terms_function(problem: ModeFunctions, nets: NetworkFunctions, scales: n
 
 
 def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray,
-                           N_samples: int) -> ca.Function:
+                           N_samples: int, jit: bool = False) -> ca.Function:
     """``(W_lambda (n_l, E), X_next, K_next, next_mode (E, S), last (1, S), b, A) -> targets (n, S)``.
 
     The dual-heuristic target of (6.7) (the printed (6.14) is garbled; see docs/deviations.md, (6.14))
@@ -200,19 +200,22 @@ def critic_target_function(problem: ModeFunctions, nets: NetworkFunctions, scale
     lam_next = sum(next_mode[e] * _next_costate(problem, nets, x_next, k_next, Wl[:, e], last, s) for e in range(E))
     target = b + ca.reshape(A, n, n).T @ lam_next
     sample = ca.Function("critic_target", [Wl, x_next, k_next, next_mode, last, b, A], [target]).expand()
-    return sample.map("map", "serial", N_samples, [0], [])
+    return mapped(sample, N_samples, [0], [], jit)
 
 
 def critic_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray, N_samples: int,
-                             jit: bool = False) -> ca.Function:
+                             jit: bool = False, n_critics: int | None = None) -> ca.Function:
     """``(W_lambda, X, K, targets, mask (E, S)) -> (gradient (n_l, E), rms residual)``.
 
     The critic loss ``1/(2S) sum_k sum_xi mask_xi(k) |(lambda^xi(x(k), k) - target(k)) / s_lambda|^2``
     (targets held fixed) and its gradient by AD; the residual is the RMS of the
     scaled differences over the masked terms. The scales ``s`` (:meth:`Scales.vector`) are constants
-    (see :func:`dhp_terms_function`).
+    (see :func:`dhp_terms_function`). ``n_critics`` (default E) critics of the same network: 1 evaluates
+    one critic whose weights and mask stand for all E when they are equal (the terms of the loss are
+    separate, so its gradient is each column's, and the sums of the residual are halved exactly).
     """
-    n, E = problem.n_states, problem.n_modes
+    n = problem.n_states
+    E = problem.n_modes if n_critics is None else n_critics
     nl = nets.critic_net.n_weights
     Wl = ca.SX.sym("W", nl, E)
     x, k = ca.SX.sym("x", n), ca.SX.sym("k")

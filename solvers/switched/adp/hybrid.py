@@ -289,7 +289,8 @@ class HybridADP:
 
     @cached_property
     def critic_targets(self):
-        return critic_target_function(self.problem, self.nets, self.s, self.n_samples)
+        return NumpyFunction(critic_target_function(self.problem, self.nets, self.s, self.n_samples,
+                                                    self.options.jit))
 
     @cached_property
     def dhp_terms(self):
@@ -299,6 +300,12 @@ class HybridADP:
     def critic_gradient(self):
         return NumpyFunction(critic_gradient_function(self.problem, self.nets, self.s, self.n_samples,
                                                       self.options.jit))
+
+    @cached_property
+    def shared_critic_gradient(self):
+        """:attr:`critic_gradient` of one critic, for E equal critics trained on equal masks."""
+        return NumpyFunction(critic_gradient_function(self.problem, self.nets, self.s, self.n_samples,
+                                                      self.options.jit, n_critics=1))
 
     @cached_property
     def actor_gradient(self):
@@ -369,20 +376,32 @@ class HybridADP:
         return out
 
     def adapt_critic(self, w: Weights, rolls: list) -> float:
-        """``T`` critic iterations (B.1) on the states of ``rolls``; returns the final RMS scaled residual."""
-        N = self.problem.N
+        """``T`` critic iterations (B.1) on the states of ``rolls``; returns the final RMS scaled residual.
+
+        Equal critics (every critic starts from the same fit of (6.8)) trained on equal masks
+        (``share_costate``) get equal targets and gradients at every iteration, so they stay equal:
+        one is trained and copied, the same numbers as training all.
+        """
+        N, E = self.problem.N, self.problem.n_modes
         X, X_next, next_mode, b, A, mask = self.critic_inputs(w, rolls)
-        if self.options.critic_target == "backward":
+        bootstrap = self.options.critic_target == "bootstrap"
+        if not bootstrap:
             targets = np.hstack([self.backward_costates(b[:, i * N:(i + 1) * N], A[:, i * N:(i + 1) * N], r.x[-1])
                                  for i, r in enumerate(rolls)])
+            weighted = mask * self.sample_weights(targets)
+        shared = bool(np.all(w.critic == w.critic[:, :1]) and np.all(mask == mask[:1]))
+        gradient = self.shared_critic_gradient if shared else self.critic_gradient
+        critic = w.critic[:, :1] if shared else w.critic
         optimiser = make_optimiser(self.options.optimiser, self.options.eta)
         residual = float("nan")
         for _ in range(self.options.T):
-            if self.options.critic_target == "bootstrap":
-                targets = self.critic_targets(w.critic, X_next, self.k_all + 1, next_mode, self.last_all, b, A)
-            weighted = mask * self.sample_weights(np.asarray(targets))
-            g, res = self.critic_gradient(w.critic, X, self.k_all, targets, weighted)
-            w.critic, residual = optimiser.step(w.critic, g), res.item()
+            if bootstrap:
+                W = np.repeat(critic, E, axis=1) if shared else critic
+                targets = self.critic_targets(W, X_next, self.k_all + 1, next_mode, self.last_all, b, A)
+                weighted = mask * self.sample_weights(targets)
+            g, res = gradient(critic, X, self.k_all, targets, weighted[:1] if shared else weighted)
+            critic, residual = optimiser.step(critic, g), res.item()
+        w.critic = np.repeat(critic, E, axis=1) if shared else critic
         return residual
 
     def sample_weights(self, targets: np.ndarray) -> np.ndarray:
