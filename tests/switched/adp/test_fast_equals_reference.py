@@ -59,6 +59,37 @@ def test_compiled_appendix_b_cycle_equals_the_reference(reference, monkeypatch, 
     _assert_same_run(fast, slow)
 
 
+@pytest.mark.parametrize("changes", [{"share_costate": False}, {"critic_target": "bootstrap", "optimiser": "gd",
+                                                                 "critic_weighting": "relative"}])
+def test_critics_trained_apart_or_on_bootstrap_targets_equal_the_reference(reference, changes):
+    """Masks per mode (the critics then differ and are trained together) and relative weights of
+    bootstrapped targets (recomputed every iteration from the one shared critic)."""
+    options = ADPOptions(**{**SMALL, **changes})
+    lq = chapter6_example(N=12)
+    fast = hybrid_adp(lq, options, seed=3)
+    slow = reference.hybrid_adp(lq, reference.ADPOptions(**options.__dict__), seed=3)
+    _assert_same_run(fast, slow)
+    if changes.get("share_costate") is False:
+        assert not np.array_equal(fast.weights.critic[:, 0], fast.weights.critic[:, 1])
+
+
+def test_one_critic_gradient_is_each_column_of_equal_critics():
+    """The gradient of one critic equals every column of the joint gradient of E equal critics, and the
+    residual is the same, bit for bit."""
+    from sensorplan.solvers.switched.adp.hybrid import initialise
+
+    learner, w = initialise(chapter6_example(N=12), ADPOptions(**SMALL), seed=2)
+    roll = learner.simulate(w)
+    X, _, _, b, A, mask = learner.critic_inputs(w, [roll])
+    targets = learner.backward_costates(b, A, roll.x[-1])
+    weighted = mask * learner.sample_weights(targets)
+    critic = w.critic[:, :1] + 0.01 * np.random.default_rng(0).standard_normal(w.critic[:, :1].shape)
+    joint, joint_residual = learner.critic_gradient(np.repeat(critic, 2, axis=1), X, learner.k_all, targets, weighted)
+    one, one_residual = learner.shared_critic_gradient(critic, X, learner.k_all, targets, weighted[:1])
+    assert joint.tobytes() == np.repeat(one, 2, axis=1).tobytes()
+    assert joint_residual.tobytes() == one_residual.tobytes()
+
+
 def test_descent_cycle_equals_the_reference(reference):
     options = preset("descent", **SENSOR)
     sensor = SwitchedSensor(N=6, dt=0.5)
