@@ -87,6 +87,9 @@ class NetworkFunctions:
     """Scaled networks as functions of (state, time index, weights, scales ``s`` of :meth:`Scales.vector`).
 
     critic : ``(x, k, w_lambda, s) -> lambda`` (n,), one critic per mode (same structure)
+    critic_offset : ``(k, w_lambda) -> NN_lambda(0, k)`` (n,), the raw output an anchored critic subtracts
+    shifted_critic : ``(x, k, w_lambda, offset, s) -> lambda`` with that output given: the same operations
+        as ``critic`` of anchored networks once ``offset = critic_offset(k, w_lambda)``
     actor : ``(x, k, w_c, s) -> u`` (m,), one actor per mode
     mode : ``(x, xi_onehot, k, w_a, s) -> logits`` (E,), the discrete actor ``NN_a``
     """
@@ -97,6 +100,9 @@ class NetworkFunctions:
     critic: ca.Function
     actor: ca.Function
     mode: ca.Function
+    anchored: bool
+    critic_offset: ca.Function
+    shifted_critic: ca.Function
 
 
 def network_functions(problem: ModeFunctions, critic_hidden, actor_hidden, mode_hidden,
@@ -116,7 +122,10 @@ def network_functions(problem: ModeFunctions, critic_hidden, actor_hidden, mode_
     wc = ca.SX.sym("w_c", actor_net.n_weights)
     wa = ca.SX.sym("w_a", mode_net.n_weights)
     z0 = ca.vertcat(ca.DM.zeros(n), k / N)
-    lam = lambda_scale * (critic_net.expression(z, wl) - (critic_net.expression(z0, wl) if anchored else 0))
+    offset = critic_net.expression(z0, wl)
+    lam = lambda_scale * (critic_net.expression(z, wl) - (offset if anchored else 0))
+    given = ca.SX.sym("offset", n)
+    shifted = lambda_scale * (critic_net.expression(z, wl) - given)
     raw_u = actor_net.expression(z, wc) - (actor_net.expression(z0, wc) if anchored else 0)
     if problem.u_max is None:
         u = u_scale * raw_u
@@ -128,6 +137,9 @@ def network_functions(problem: ModeFunctions, critic_hidden, actor_hidden, mode_
         ca.Function("critic", [x, k, wl, s], [lam], ["x", "k", "w", "s"], ["lambda"]),
         ca.Function("actor", [x, k, wc, s], [u], ["x", "k", "w", "s"], ["u"]),
         ca.Function("mode_actor", [x, xi, k, wa, s], [logits], ["x", "xi", "k", "w", "s"], ["logits"]),
+        anchored,
+        ca.Function("critic_offset", [k, wl], [offset], ["k", "w"], ["offset"]),
+        ca.Function("shifted_critic", [x, k, wl, given, s], [shifted], ["x", "k", "w", "offset", "s"], ["lambda"]),
     )
 
 
@@ -244,11 +256,25 @@ def _control_gradient_function(problem: ModeFunctions, nu: int) -> ca.Function:
     return ca.Function(f"G_u_{nu + 1}", [x, u, lam], [ca.gradient(q, u)])
 
 
+def critic_offsets_function(problem: ModeFunctions, nets: NetworkFunctions, N_samples: int) -> ca.Function:
+    """``(W_lambda (n_l, E), K (1, S)) -> offsets (n, E S)``: each critic's ``critic_offset`` at ``k + 1``, the
+    part of an anchored critic at the next step that does not depend on the state (fixed while the actors
+    learn), one ``(n, E)`` block per sample; zeros for networks that are not anchored."""
+    n, E = problem.n_states, problem.n_modes
+    Wl = ca.SX.sym("W_lambda", nets.critic_net.n_weights, E)
+    k = ca.SX.sym("k")
+    offsets = [nets.critic_offset(k + 1, Wl[:, e]) if nets.anchored else ca.SX.zeros(n) for e in range(E)]
+    sample = ca.Function("critic_offsets", [Wl, k], [ca.horzcat(*offsets)]).expand()
+    return sample.map("map", "serial", N_samples, [0], [])
+
+
 def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray, N_samples: int,
                             jit: bool = False) -> ca.Function:
     """The direction of the actor rule (6.13) for every mode over the trajectory (B.2).
 
-    ``(W_c, W_lambda, X, K, last) -> gradient (n_c, E)`` (the scales ``s`` of :meth:`Scales.vector` are constants),
+    ``(W_c, W_lambda, X, K, last, offsets) -> gradient (n_c, E)`` (the scales ``s`` of :meth:`Scales.vector` are
+    constants; ``offsets`` from :func:`critic_offsets_function`, so that an anchored critic's state-free part is
+    evaluated once per actor phase, not once per iteration),
     ``Delta w_c^nu = -eps * gradient``, ``gradient = 1 / (S h s_u^2) sum_k (dc_nu/dw)' [L_u + f_u' lambda^nu(x^nu(k+1), k+1)]``
     with ``x^nu(k+1) = f_nu(x(k), c_nu(x(k), k))``, the critic of mode nu (or (6.8)
     at k+1 = N), and ``h`` the control curvature of :class:`Scales` (see
@@ -262,26 +288,32 @@ def actor_gradient_function(problem: ModeFunctions, nets: NetworkFunctions, scal
     x = ca.SX.sym("x", n)
     k = ca.SX.sym("k")
     last = ca.SX.sym("last")
+    offsets = ca.SX.sym("offsets", n, E)
     s = ca.DM(scales)
     weight = float(scales[-1])
     obj = 0
     for nu in range(E):
         u_fixed = nets.actor(x, k, Wct[:, nu], s)
         x_next = problem.dynamics[nu](x, u_fixed)
-        lam_next = _next_costate(problem, nets, x_next, k + 1, Wl[:, nu], last, s)
+        if nets.anchored:  # _next_costate with the anchored critic's offset given
+            critic = nets.shifted_critic(x_next, k + 1, Wl[:, nu], offsets[:, nu], s)
+            lam_next = ca.if_else(last, terminal_gradient(problem)(x_next), critic)
+        else:
+            lam_next = _next_costate(problem, nets, x_next, k + 1, Wl[:, nu], last, s)
         g = _control_gradient_function(problem, nu)(x, u_fixed, lam_next)
         obj += weight * ca.dot(g, nets.actor(x, k, Wc[:, nu], s))
     grad = ca.reshape(ca.gradient(obj, ca.vec(Wc)), nc, E)
-    sample = ca.Function("actor_sample", [Wc, Wct, Wl, x, k, last], [grad]).expand()
+    sample = ca.Function("actor_sample", [Wc, Wct, Wl, x, k, last, offsets], [grad]).expand()
     summed = mapped(sample, N_samples, [0, 1, 2], [0], jit)
     Wc_in = ca.MX.sym("W_c", nc, E)
     Wl_in = ca.MX.sym("W_lambda", nl, E)
     X = ca.MX.sym("X", n, N_samples)
     K = ca.MX.sym("K", 1, N_samples)
     L = ca.MX.sym("last", 1, N_samples)
-    g = summed(Wc_in, Wc_in, Wl_in, X, K, L)
-    return ca.Function("actor_gradient", [Wc_in, Wl_in, X, K, L], [g / N_samples],
-                       ["W_c", "W_lambda", "X", "K", "last"], ["gradient"])
+    O = ca.MX.sym("offsets", n, E * N_samples)
+    g = summed(Wc_in, Wc_in, Wl_in, X, K, L, O)
+    return ca.Function("actor_gradient", [Wc_in, Wl_in, X, K, L, O], [g / N_samples],
+                       ["W_c", "W_lambda", "X", "K", "last", "offsets"], ["gradient"])
 
 
 def hamiltonian_function(problem: ModeFunctions, nets: NetworkFunctions, scales: np.ndarray) -> ca.Function:

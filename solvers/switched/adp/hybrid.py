@@ -43,7 +43,8 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, SwitchedProblem
 from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
-    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_target_function,
+    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_offsets_function,
+    critic_target_function,
     dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
     regression_function, terminal_gradient)
 from sensorplan.solvers.switched.adp.problem import ModeFunctions, mode_functions
@@ -312,6 +313,10 @@ class HybridADP:
         return NumpyFunction(actor_gradient_function(self.problem, self.nets, self.s, self.n_samples,
                                                      self.options.jit))
 
+    @cached_property
+    def critic_offsets(self):
+        return NumpyFunction(critic_offsets_function(self.problem, self.nets, self.n_samples))
+
     def initial_fit(self, network: str, n_samples: int):
         """The regression of :func:`initialise` for the ``"actor"`` or ``"critic"`` networks over ``n_samples``."""
         p, nets = self.problem, self.nets
@@ -424,8 +429,9 @@ class HybridADP:
         """``M`` iterations of (6.13) for every mode at the states of ``rolls``."""
         X = np.hstack([r.x[:-1].T for r in rolls])
         optimiser = make_optimiser(self.options.optimiser, self.options.epsilon)
+        offsets = self.critic_offsets(w.critic, self.k_all)
         for _ in range(self.options.M):
-            g = self.actor_gradient(w.actor, w.critic, X, self.k_all, self.last_all)
+            g = self.actor_gradient(w.actor, w.critic, X, self.k_all, self.last_all, offsets)
             w.actor = optimiser.step(w.actor, np.asarray(g))
 
     def greedy_labels(self, w: Weights, x0=None) -> tuple:
