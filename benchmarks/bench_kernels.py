@@ -178,6 +178,37 @@ def bench_adp_chapter6(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
+def bench_adp_critic_phase(repeats: int) -> dict:
+    """One cycle's critic phase of a full-size chapter-6 row (default variant, critic 2 x 30, T = 400, compiled):
+    the two equal critics trained as one and copied vs both trained (the loop before, same compiled kind)."""
+    from sensorplan.models.switched import chapter6_example
+    from sensorplan.solvers.switched.adp.hybrid import initialise, make_optimiser
+    from sensorplan.studies.catalog.hybrid_adp import options_for
+
+    options = options_for({"horizon": 100, "variant": "default", "learning_rate": 5e-2, "critic_width": 30})
+    learner, w = initialise(chapter6_example(N=100), options, seed=3)
+    rolls = [learner.simulate(w)]
+
+    def both(weights):
+        X, _, _, b, A, mask = learner.critic_inputs(weights, rolls)
+        targets = learner.backward_costates(b, A, rolls[0].x[-1])
+        weighted, optimiser = mask * learner.sample_weights(targets), make_optimiser("adam", options.eta)
+        for _ in range(options.T):
+            g, _ = learner.critic_gradient(weights.critic, X, learner.k_all, targets, weighted)
+            weights.critic = optimiser.step(weights.critic, g)
+        return weights
+
+    def one(weights):
+        learner.adapt_critic(weights, rolls)
+        return weights
+
+    one(w.copy()), both(w.copy())  # build and load the libraries outside the timing
+    fast_s, slow_s, fast, slow = time_pair(lambda: one(w.copy()), lambda: both(w.copy()), repeats)
+    assert np.array_equal(fast.critic, slow.critic), "the shared critic left the two trained together"
+    return {"kernel": "hybrid ADP critic phase", "size": "N=100, critics 2 x 30, T=400", "fast_s": fast_s,
+            "reference_s": slow_s}
+
+
 def bench_adp_sensor(repeats: int) -> dict:
     """hybrid-adp's sensor row (descent cycle, N = 20, full-size networks), 2 cycles."""
     from sensorplan.models.switched_nonlinear import SwitchedSensor
@@ -289,7 +320,8 @@ def bench_a1(repeats: int) -> dict:
 
 BENCHES = {"dpgp": bench_dpgp, "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
            "simulate": bench_simulate, "team": bench_team, "a1": bench_a1, "adp-jacobian": bench_adp_jacobian,
-           "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6, "goals": bench_goals,
+           "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6,
+           "adp-critic-phase": bench_adp_critic_phase, "goals": bench_goals,
            "cells": bench_cells, "chain": bench_chain}
 
 
