@@ -37,6 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import casadi as ca
 import numpy as np
 
 from sensorplan.models.errors import InputError
@@ -48,6 +49,7 @@ from sensorplan.solvers.switched.adp.functions import (
     dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
     regression_function, terminal_gradient)
 from sensorplan.solvers.switched.adp.problem import ModeFunctions, mode_functions
+from sensorplan.solvers.switched.adp.steps import Descent
 
 INITIALISATIONS = ("6.21", "lqr", "zero", "constant")
 CRITIC_TARGETS = ("bootstrap", "backward")
@@ -271,6 +273,7 @@ class HybridADP:
         self.last = (np.arange(N) == N - 1).astype(float).reshape(1, N)
         self.k_all, self.last_all = np.tile(self.k, R), np.tile(self.last, R)
         self.rng = np.random.default_rng(seed)
+        self._descents, self._bootstrap = {}, {}
 
     # Every function bakes the scales in as constants (as the networks of Section 6.3 are fixed affine maps):
     # CasADi folds constant factors (e.g. B u_scale), so an input scale would change the last bits. Built on
@@ -318,6 +321,20 @@ class HybridADP:
     @cached_property
     def critic_offsets(self):
         return NumpyFunction(critic_offsets_function(self.problem, self.nets, self.n_samples))
+
+    def fit(self, loss_and_grad: NumpyFunction, w0: np.ndarray, iterations: int, *data) -> np.ndarray:
+        """Minimise ``w -> loss_and_grad(w, *data) = (loss, grad)`` by ``iterations`` Adam steps (Kingma and Ba
+        2015, deterministic) from ``w0``, in one call (:meth:`descent`).
+
+        Used only for the supervised fits (initial networks, ``NN_a``). Adam is written by hand
+        (see :class:`Adam`) because scipy's L-BFGS calls threaded BLAS on vectors of
+        ~1000 weights, which was 30x slower than the fit itself on a shared machine.
+        """
+        w = np.array(w0, dtype=float)
+        if iterations == 0:
+            return w
+        loop = self.descent(loss_and_grad.function, iterations, ADAM_FIT_RATE, "adam", output=1)
+        return loop(w, *data)[0].reshape(w.shape)
 
     def initial_fit(self, network: str, n_samples: int):
         """The regression of :func:`initialise` for the ``"actor"`` or ``"critic"`` networks over ``n_samples``."""
@@ -399,17 +416,50 @@ class HybridADP:
         shared = bool(np.all(w.critic == w.critic[:, :1]) and np.all(mask == mask[:1]))
         gradient = self.shared_critic_gradient if shared else self.critic_gradient
         critic = w.critic[:, :1] if shared else w.critic
-        optimiser = make_optimiser(self.options.optimiser, self.options.eta)
         residual = float("nan")
-        for _ in range(self.options.T):
-            if bootstrap:
+        if self.options.T == 0:
+            return residual
+        if not bootstrap:  # fixed targets: the T iterations in one call
+            critic, _, res = self.descent(gradient.function, self.options.T, self.options.eta)(
+                critic, X, self.k_all, targets, weighted[:1] if shared else weighted)
+            residual = res.item()
+        elif self.options.critic_weighting == "absolute":  # weights 1: the targets' update in the same call
+            loop = self.descent(self._bootstrap_gradient(shared), self.options.T, self.options.eta)
+            critic, _, res = loop(critic, X_next, self.k_all + 1, next_mode, self.last_all, b, A, X, self.k_all,
+                               mask[:1] if shared else mask)
+            residual = res.item()
+        else:
+            optimiser = make_optimiser(self.options.optimiser, self.options.eta)
+            for _ in range(self.options.T):
                 W = np.repeat(critic, E, axis=1) if shared else critic
                 targets = self.critic_targets(W, X_next, self.k_all + 1, next_mode, self.last_all, b, A)
                 weighted = mask * self.sample_weights(targets)
-            g, res = gradient(critic, X, self.k_all, targets, weighted[:1] if shared else weighted)
-            critic, residual = optimiser.step(critic, g), res.item()
+                g, res = gradient(critic, X, self.k_all, targets, weighted[:1] if shared else weighted)
+                critic, residual = optimiser.step(critic, g), res.item()
         w.critic = np.repeat(critic, E, axis=1) if shared else critic
         return residual
+
+    def descent(self, gradient, steps: int, rate: float, optimiser: str | None = None, output: int = 0) -> Descent:
+        """:class:`~sensorplan.solvers.switched.adp.steps.Descent` of ``steps`` iterations (built once per learner)."""
+        optimiser = self.options.optimiser if optimiser is None else optimiser
+        key = (id(gradient), steps, rate, optimiser, output)
+        if key not in self._descents:
+            self._descents[key] = (gradient, Descent(gradient, steps, optimiser, rate, output))
+        return self._descents[key][1]
+
+    def _bootstrap_gradient(self, shared: bool):
+        """``(W, X_next, K_next, next_mode, last, b, A, X, K, mask) -> (gradient, residual)``: the bootstrapped
+        target of the current critics and the critic gradient on it, weights 1 (``"absolute"``)."""
+        if shared not in self._bootstrap:
+            gradient = (self.shared_critic_gradient if shared else self.critic_gradient).function
+            targets = self.critic_targets.function
+            args = [ca.MX.sym(f"a{i}", targets.sparsity_in(i)) for i in range(targets.n_in())]
+            W = ca.MX.sym("W", gradient.sparsity_in(0))
+            X, K, mask = (ca.MX.sym(f"g{i}", gradient.sparsity_in(i)) for i in (1, 2, 4))
+            target = targets.call([ca.repmat(W, 1, self.problem.n_modes) if shared else W, *args[1:]])[0]
+            self._bootstrap[shared] = ca.Function("bootstrap_gradient", [W, *args[1:], X, K, mask],
+                                                  gradient.call([W, X, K, target, mask]))
+        return self._bootstrap[shared]
 
     def sample_weights(self, targets: np.ndarray) -> np.ndarray:
         """Weights (1, S) of the samples in the critic loss, mean 1.
@@ -430,11 +480,11 @@ class HybridADP:
     def adapt_actors(self, w: Weights, rolls: list) -> None:
         """``M`` iterations of (6.13) for every mode at the states of ``rolls``."""
         X = np.hstack([r.x[:-1].T for r in rolls])
-        optimiser = make_optimiser(self.options.optimiser, self.options.epsilon)
+        if self.options.M == 0:
+            return
         offsets = self.critic_offsets(w.critic, self.k_all)
-        for _ in range(self.options.M):
-            g = self.actor_gradient(w.actor, w.critic, X, self.k_all, self.last_all, offsets)
-            w.actor = optimiser.step(w.actor, np.asarray(g))
+        loop = self.descent(self.actor_gradient.function, self.options.M, self.options.epsilon)
+        w.actor = loop(w.actor, w.critic, X, self.k_all, self.last_all, offsets)[0]
 
     def greedy_labels(self, w: Weights, x0=None) -> tuple:
         """Forward pass choosing ``nu(k) = argmin_nu H_nu`` (6.11); returns states, previous modes, labels."""
@@ -454,8 +504,7 @@ class HybridADP:
     def fit_mode_actor(self, w: Weights, X, XI, labels) -> float:
         """Supervised learning of ``NN_a`` on the Hamiltonian minimisers; returns the training accuracy."""
         K = self.k
-        w.mode = _adam(lambda wa: self.classifier(wa, X, XI, K, labels), w.mode,
-                       self.options.classifier_iterations)
+        w.mode = self.fit(self.classifier, w.mode, self.options.classifier_iterations, X, XI, K, labels)
         predicted = np.array([np.argmax(np.asarray(self.nets.mode(X[:, k], XI[:, k], k, w.mode, self.s)).ravel())
                               for k in range(self.problem.N)])
         return float(np.mean(predicted == np.argmax(labels, axis=0)))
@@ -501,17 +550,7 @@ def make_optimiser(name: str, rate: float):
     return GradientDescent(rate) if name == "gd" else Adam(rate)
 
 
-def _adam(loss_and_grad, w0: np.ndarray, iterations: int, rate: float = 1e-2) -> np.ndarray:
-    """Minimise a CasADi ``w -> (loss, grad)`` by Adam (Kingma and Ba 2015), deterministic.
-
-    Used only for the supervised fits (initial networks, ``NN_a``). Written by hand
-    (see :class:`Adam`) because scipy's L-BFGS calls threaded BLAS on vectors of
-    ~1000 weights, which was 30x slower than the fit itself on a shared machine.
-    """
-    w, optimiser = np.array(w0, dtype=float), Adam(rate)
-    for _ in range(iterations):
-        w = optimiser.step(w, np.asarray(loss_and_grad(w)[1]).reshape(w.shape))
-    return w
+ADAM_FIT_RATE = 1e-2  # Adam's step size in the supervised fits (initial networks, NN_a)
 
 
 # -- initialisation ------------------------------------------------------------------------------
@@ -538,8 +577,6 @@ def initial_policy(lq, init: str):
 
 def _scales(problem: ModeFunctions, samples: np.ndarray, gains) -> Scales:
     """Fixed scalings from the problem's functions at the initialisation samples (see Scales)."""
-    import casadi as ca
-
     n, m = problem.n_states, problem.n_controls
     x_scale = np.maximum(np.abs(samples).max(axis=0), 1e-6)
     x = ca.SX.sym("x", n)
@@ -591,8 +628,6 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tupl
     the fits: uniform in the box ``|x_i| <= problem.state_box_i`` (default ``1.2 |x0_i|``,
     each at least a tenth of the largest) and uniform ``k``.
     """
-    import casadi as ca
-
     rng = np.random.default_rng(seed)
     gains = initial_policy(problem if isinstance(problem, SwitchedLQ) else None, options.init)
     functions = mode_functions(problem)  # every function built once; the learner evaluates these
@@ -617,12 +652,12 @@ def initialise(problem: SwitchedProblem, options: ADPOptions, seed: int) -> tupl
         fit = learner.initial_fit("actor", S)
         for nu in range(E):
             target = -(gains[nu] @ XS)
-            w.actor[:, nu] = _adam(lambda wc: fit(wc, XS, KS, target), w.actor[:, nu], options.init_iterations)
+            w.actor[:, nu] = learner.fit(fit, w.actor[:, nu], options.init_iterations, XS, KS, target)
     x = ca.SX.sym("x", n)
     phi_x = ca.Function("phi_x", [x], [ca.gradient(functions.terminal(x), x)]).map(S)
     lam_target = np.asarray(phi_x(XS))
     fit = learner.initial_fit("critic", S)
-    critic0 = _adam(lambda wl: fit(wl, XS, KS, lam_target), w.critic[:, 0], options.init_iterations)
+    critic0 = learner.fit(fit, w.critic[:, 0], options.init_iterations, XS, KS, lam_target)
     w.critic = np.column_stack([critic0] * E)  # every critic starts from the same fit of (6.8)
     if options.init == "constant":
         w.actor[-functions.n_controls:, :] = bias[:, None]
