@@ -43,17 +43,6 @@ def mapped(sample: ca.Function, n: int, reduce_in: list, reduce_out: list, jit: 
     return sample.map("map", "serial", n, reduce_in, reduce_out)
 
 
-def compiled_function(function: ca.Function, jit: bool) -> ca.Function:
-    """``function`` generated to C and compiled if ``jit`` (as :func:`mapped`, from its template): same bits."""
-    if jit and function.is_a("SXFunction"):
-        template, values = codegen.constants_as_input(function)
-        library = codegen.compiled(template, MAX_COMPILED_INSTRUCTIONS, COMPILER_FLAGS)
-        if library is not template:
-            args = library.mx_in()[:-1]
-            return ca.Function(function.name(), args, library.call([*args, ca.DM(values)]))
-    return function
-
-
 #: -O2 and the machine's own instruction set (``codegen.NATIVE``): faster than -O1 on the critic update
 #: (evaluated ~4000 times per run), compiled once per machine; still bit for bit the virtual machine.
 COMPILER_FLAGS = ("-O2", codegen.NATIVE, "-shared", "-fPIC", "-ffp-contract=off")

@@ -44,8 +44,8 @@ from sensorplan.models.errors import InputError
 from sensorplan.models.switched import SwitchedLQ, SwitchedProblem
 from sensorplan.ocp.codegen import NumpyFunction
 from sensorplan.solvers.switched.adp.functions import (
-    Scales, actor_gradient_function, classifier_function, compiled_function, critic_gradient_function,
-    critic_offsets_function, critic_target_function,
+    Scales, actor_gradient_function, classifier_function, critic_gradient_function, critic_offsets_function,
+    critic_target_function,
     dhp_terms_function, hamiltonian_function, network_functions, origin_is_equilibrium, policy_step_function,
     regression_function, terminal_gradient)
 from sensorplan.solvers.switched.adp.problem import ModeFunctions, mode_functions
@@ -281,13 +281,11 @@ class HybridADP:
     # library, cached on disk, serves every seed (see :func:`~sensorplan.solvers.switched.adp.functions.mapped`).
     @cached_property
     def policy_step(self):
-        return NumpyFunction(compiled_function(policy_step_function(self.problem, self.nets, self.s),
-                                               self.options.jit))
+        return policy_step_function(self.problem, self.nets, self.s)
 
     @cached_property
     def hamiltonian(self):
-        return NumpyFunction(compiled_function(hamiltonian_function(self.problem, self.nets, self.s),
-                                               self.options.jit))
+        return hamiltonian_function(self.problem, self.nets, self.s)
 
     @cached_property
     def classifier(self):
