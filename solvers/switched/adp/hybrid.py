@@ -322,17 +322,16 @@ class HybridADP:
 
     def fit(self, loss_and_grad: NumpyFunction, w0: np.ndarray, iterations: int, *data) -> np.ndarray:
         """Minimise ``w -> loss_and_grad(w, *data) = (loss, grad)`` by ``iterations`` Adam steps (Kingma and Ba
-        2015, deterministic) from ``w0``, in one call (:meth:`descent`).
+        2015, deterministic) from ``w0``.
 
         Used only for the supervised fits (initial networks, ``NN_a``). Adam is written by hand
         (see :class:`Adam`) because scipy's L-BFGS calls threaded BLAS on vectors of
         ~1000 weights, which was 30x slower than the fit itself on a shared machine.
         """
-        w = np.array(w0, dtype=float)
-        if iterations == 0:
-            return w
-        loop = self.descent(loss_and_grad.function, iterations, ADAM_FIT_RATE, "adam", output=1)
-        return loop(w, *data)[0].reshape(w.shape)
+        w, optimiser = np.array(w0, dtype=float), Adam(ADAM_FIT_RATE)
+        for _ in range(iterations):
+            w = optimiser.step(w, np.asarray(loss_and_grad(w, *data)[1]).reshape(w.shape))
+        return w
 
     def initial_fit(self, network: str, n_samples: int):
         """The regression of :func:`initialise` for the ``"actor"`` or ``"critic"`` networks over ``n_samples``."""
@@ -437,12 +436,13 @@ class HybridADP:
         w.critic = np.repeat(critic, E, axis=1) if shared else critic
         return residual
 
-    def descent(self, gradient, steps: int, rate: float, optimiser: str | None = None, output: int = 0) -> Descent:
-        """:class:`~sensorplan.solvers.switched.adp.steps.Descent` of ``steps`` iterations (built once per learner)."""
-        optimiser = self.options.optimiser if optimiser is None else optimiser
-        key = (id(gradient), steps, rate, optimiser, output)
+    def descent(self, gradient, steps: int, rate: float) -> Descent:
+        """:class:`~sensorplan.solvers.switched.adp.steps.Descent` of ``steps`` critic iterations, built once per
+        learner (~0.2 s: worth it for the T = 400 iterations of every cycle's critic phase, not for the
+        shorter actor phase and the supervised fits, which stay Python loops)."""
+        key = (id(gradient), steps, rate)
         if key not in self._descents:
-            self._descents[key] = (gradient, Descent(gradient, steps, optimiser, rate, output))
+            self._descents[key] = (gradient, Descent(gradient, steps, self.options.optimiser, rate))
         return self._descents[key][1]
 
     def _bootstrap_gradient(self, shared: bool):
@@ -478,11 +478,11 @@ class HybridADP:
     def adapt_actors(self, w: Weights, rolls: list) -> None:
         """``M`` iterations of (6.13) for every mode at the states of ``rolls``."""
         X = np.hstack([r.x[:-1].T for r in rolls])
-        if self.options.M == 0:
-            return
+        optimiser = make_optimiser(self.options.optimiser, self.options.epsilon)
         offsets = self.critic_offsets(w.critic, self.k_all)
-        loop = self.descent(self.actor_gradient.function, self.options.M, self.options.epsilon)
-        w.actor = loop(w.actor, w.critic, X, self.k_all, self.last_all, offsets)[0]
+        for _ in range(self.options.M):
+            g = self.actor_gradient(w.actor, w.critic, X, self.k_all, self.last_all, offsets)
+            w.actor = optimiser.step(w.actor, np.asarray(g))
 
     def greedy_labels(self, w: Weights, x0=None) -> tuple:
         """Forward pass choosing ``nu(k) = argmin_nu H_nu`` (6.11); returns states, previous modes, labels."""

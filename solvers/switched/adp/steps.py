@@ -1,9 +1,9 @@
 """Many descent steps of the hybrid ADP learner in one CasADi call.
 
-The critic and actor phases of a cycle (B.1, B.2) and the supervised fits are loops of ``steps``
-iterations ``w <- w - rate * direction(gradient(w, data))`` with no decision between them. Evaluated
-from Python, each iteration costs a function call and a few numpy operations on top of the gradient;
-here the loop is one ``Function.mapaccum`` over an iteration built of the same elementwise operations
+The critic phase of a cycle (B.1) is a loop of ``T`` iterations
+``w <- w - rate * direction(gradient(w, data))`` with no decision between them. Evaluated from Python,
+each iteration costs a function call and a few numpy operations on top of the gradient; here the
+loop is one ``Function.mapaccum`` over an iteration built of the same elementwise operations
 in the same order as :class:`~sensorplan.solvers.switched.adp.hybrid.Adam` and
 :class:`~sensorplan.solvers.switched.adp.hybrid.GradientDescent` (so the same bits).
 """
