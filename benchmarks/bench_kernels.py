@@ -287,10 +287,26 @@ def bench_a1(repeats: int) -> dict:
             "reference_s": slow_s}
 
 
+def bench_sphere(repeats: int) -> dict:
+    """Sphere branch and bound (exact switched LQR, n = 3): 400 random SPD matrices against half their kept set."""
+    from sensorplan.solvers.switched.pruning import prune, sphere_cover
+
+    reference = load_reference("switched", "reference_pruning")
+    rng = np.random.default_rng(16)
+    G = rng.standard_normal((400, 3, 3))
+    P = G @ np.swapaxes(G, 1, 2) / 3 + 0.3 * np.eye(3)
+    witnesses = P[prune(P, slack=1e-10, method="sphere").keep[::2]]
+    fast_s, slow_s, fast, slow = time_pair(lambda: sphere_cover(P, witnesses, 1e-10),
+                                           lambda: reference.sphere_cover(P, witnesses, 1e-10), repeats)
+    assert np.array_equal(fast, slow)
+    return {"kernel": "sphere branch and bound", "size": f"400 candidates, {len(witnesses)} witnesses, n = 3",
+            "fast_s": fast_s, "reference_s": slow_s}
+
+
 BENCHES = {"dpgp": bench_dpgp, "rectangle": bench_rectangle, "ekl_levels": bench_ekl_levels,
            "simulate": bench_simulate, "team": bench_team, "a1": bench_a1, "adp-jacobian": bench_adp_jacobian,
            "adp-sensor": bench_adp_sensor, "adp-chapter6": bench_adp_chapter6, "goals": bench_goals,
-           "cells": bench_cells, "chain": bench_chain}
+           "cells": bench_cells, "chain": bench_chain, "sphere": bench_sphere}
 
 
 def main(argv=None) -> None:

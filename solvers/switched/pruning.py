@@ -26,7 +26,13 @@ hand-written (no library decides this covering problem):
   other boxes are split in two along every free coordinate. Every point either
   has a witness below ``P_a`` (covered by a small enough box, margin
   ``s lambda_min``) or is near a point where ``P_a`` wins by ``s/2``: the search
-  terminates, and is necessary and sufficient up to the slack ``s``. A removed
+  terminates, and is necessary and sufficient up to the slack ``s``. The lowest
+  witness at a box centre is searched only among the box's *witness list*: the
+  parent box's list without the witnesses a rigorous bound proves to lie above
+  the parent's lowest witness (and, when candidates are among the witnesses,
+  above the next lowest too) on the whole box; such a witness is the lowest
+  nowhere in the box, so the list always holds the lowest witness at every
+  point of the box (the lists shrink from all witnesses to one or two). A removed
   ``P_a`` satisfies ``min_{kept} x'P x <= x'P_a x + s lambda_min(P_a)|x|^2 <=
   (1 + s) x'P_a x``; removals are re-certified against the final kept set, so
   slack does not chain. The lower-bound proof is in docs/switched.md.
@@ -40,6 +46,7 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 ROUND_OFF = 64 * np.finfo(float).eps  # relative guard on a computed quadratic-form bound
 
@@ -76,25 +83,36 @@ def forms(P: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def necessary_at_samples(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float = 0.0,
-                         relative: float = 0.0, block: int = 1024, return_points: bool = False):
-    """:func:`sampled_necessary` over the directions ``X`` (S, n), in blocks of samples.
+                         relative: float = 0.0, return_points: bool = False):
+    """:func:`sampled_necessary` over the directions ``X`` (S, n) (:func:`_sample_winners`).
 
     With ``return_points`` also, per matrix, a sample where it wins (``nan`` rows elsewhere).
     """
-    n = X.shape[1]
-    flat = P.reshape(len(P), n * n).T
     where = np.full(len(P), -1)
-    for lo in range(0, len(X), block):
-        x = X[lo:lo + block]
-        winner, sample = _strict_winners((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
-                                         margin, relative)
-        where[winner] = lo + sample
+    winner, sample = _sample_winners(P, X, margin, relative)
+    where[winner] = sample
     necessary = where >= 0
     if not return_points:
         return necessary
     points = np.full(P.shape[:2], np.nan)
     points[necessary] = X[where[necessary]]
     return necessary, points
+
+
+def _sample_winners(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float, relative: float,
+                    block: int = 1024):
+    """The matrices beating all others at a direction of ``X`` (S, n) by more than
+    ``margin[a] + relative x'P_a x``, and those directions' indices, in blocks of matrix products."""
+    n = X.shape[1]
+    flat = P.reshape(len(P), n * n).T
+    winners, samples = [], []
+    for lo in range(0, len(X), block):
+        x = X[lo:lo + block]
+        winner, sample = _strict_winners((x[:, :, None] * x[:, None, :]).reshape(len(x), n * n) @ flat,
+                                         margin, relative)
+        winners.append(winner)
+        samples.append(lo + sample)
+    return np.concatenate(winners or [np.zeros(0, dtype=int)]), np.concatenate(samples or [np.zeros(0, dtype=int)])
 
 
 def _strict_winners(G: np.ndarray, margin: np.ndarray | float, relative: float):
@@ -299,73 +317,93 @@ def _geometry(face: np.ndarray, cell: np.ndarray, per_side: int, n: int):
     return c, h
 
 
-def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, single: bool = False,
-                budget: int = 2_000_000):
-    """Per point the lowest witness and its value, and (``second``) the next lowest.
+@njit(cache=True)
+def _lowest_on_lists(c, h, witnesses, parent, ptr, idx, second, guard):
+    """The lowest witness at each box centre (and the next lowest) over the box's witness list, and the lists shortened for the box's children.
 
-    ``points`` (B, n) -> ``index``, ``value`` of shape (B, 2) (a chunked matrix product).
-    With ``single`` (and not ``second``) the lowest is found in single precision
-    and its value recomputed in double: it may then be a witness within about
-    1e-6 relative of the lowest, which costs the search some splits but proves
-    nothing wrong (any witness serves a cover); only a NEEDED verdict may be
-    spurious, so the caller must re-check those.
+    ``c``, ``h`` (B, n): box centres and half-widths; box ``b`` inherits the list ``idx[ptr[p]:ptr[p + 1]]`` of
+    its parent ``p = parent[b]`` (at the first level one list of every witness). A witness
+    ``j`` is dropped from the box's list when a rigorous bound shows ``y'P_j y > y'P_k y`` on
+    the whole box for the lowest witness ``k`` at the centre (and, with ``second``, also for
+    the next lowest): with ``y = c + d`` and ``P_j`` positive semidefinite,
+
+        y'(P_j - P_k)y >= c'(P_j - P_k)c - 2 sum_l h_l |((P_j - P_k)c)_l| - h'|P_k|h,
+
+    and the bound must exceed ``guard sum (|c| + h)^2`` (round-off). Such a ``j`` is never the
+    lowest (nor, with ``second``, the lowest but one) anywhere in the box, so the lowest
+    witness at any point of the box, or of a box inside it, is on the list: ``index`` (B, 2)
+    and ``value`` (B, 2) are those of the full witness set (up to ties). Returns ``index``,
+    ``value`` and the boxes' shortened lists ``ptr``, ``idx``. Compiled with numba (cached
+    on disk): a loop per box over its list.
     """
-    B, n = points.shape
-    outer = (points[:, :, None] * points[:, None, :]).reshape(B, n * n)
-    flat = witnesses.reshape(len(witnesses), n * n)
-    index = np.zeros((B, 2), dtype=int)
+    B, n = c.shape
+    index = np.zeros((B, 2), dtype=np.int64)
     value = np.full((B, 2), np.inf)
-    step = max(1, budget // len(witnesses))
-    if single and not second:
-        flat32, outer32 = flat.T.astype(np.float32), outer.astype(np.float32)
-        for lo in range(0, B, step):
-            index[lo:lo + step, 0] = np.argmin(outer32[lo:lo + step] @ flat32, axis=1)
-        value[:, 0] = np.einsum("bk,bk->b", outer, flat[index[:, 0]])
-        return index, value
-    for lo in range(0, B, step):
-        values = outer[lo:lo + step] @ flat.T
-        rows = np.arange(len(values))
-        best = np.argmin(values, axis=1)
-        index[lo:lo + step, 0], value[lo:lo + step, 0] = best, values[rows, best]
-        if values.shape[1] > 1:
-            values[rows, best] = np.inf
-            runner = np.argmin(values, axis=1)
-            index[lo:lo + step, 1], value[lo:lo + step, 1] = runner, values[rows, runner]
-    return index, value
-
-
-def _upper_bound(E: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """``>= max_{|y - c| <= h} y'Ey`` (elementwise box), ``E`` (R, n, n), ``c``, ``h`` (R, n) -> (R,)."""
-    Ec = np.einsum("rkl,rl->rk", E, c)
-    return (np.einsum("rk,rk->r", Ec, c) + 2.0 * np.einsum("rk,rk->r", np.abs(Ec), h)
-            + np.einsum("rk,rkl,rl->r", h, np.abs(E), h))
-
-
-def _split(row_cand: np.ndarray, face: np.ndarray, cell: np.ndarray):
-    """Each box into ``2^(n-1)`` children (halving every free coordinate)."""
-    children = np.array(list(itertools.product((0, 1), repeat=cell.shape[1])))
-    count = len(children)
-    return (np.repeat(row_cand, count), np.repeat(face, count),
-            2 * np.repeat(cell, count, axis=0) + np.tile(children, (len(cell), 1)))
-
-
-def _unique_boxes(face: np.ndarray, cell: np.ndarray, per_side: int):
-    """Distinct boxes among the rows (boxes are shared by candidates) and each row's box."""
-    n_free = cell.shape[1]
-    if float(per_side) ** n_free * (n_free + 1) < 2.0 ** 62:
-        key = face.astype(np.int64)
-        for j in range(n_free):
-            key = key * per_side + cell[:, j]
-        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    else:
-        _, first, inverse = np.unique(np.column_stack([face, cell]), axis=0, return_index=True,
-                                      return_inverse=True)
-    return face[first], cell[first], inverse.reshape(-1)
+    out_ptr = np.zeros(B + 1, dtype=np.int64)
+    total = 0
+    longest = 0
+    for b in range(B):
+        length = ptr[parent[b] + 1] - ptr[parent[b]]
+        total += length
+        longest = max(longest, length)
+    out_idx = np.empty(total, dtype=np.int64)
+    v = np.empty(longest)
+    Pc = np.empty((longest, n))
+    quad = np.zeros(2)
+    for b in range(B):
+        lo, hi = ptr[parent[b]], ptr[parent[b] + 1]
+        best, run = -1, -1
+        best_v, run_v = np.inf, np.inf
+        for t in range(hi - lo):
+            j = idx[lo + t]
+            s = 0.0
+            for k in range(n):
+                acc = 0.0
+                for l in range(n):
+                    acc += witnesses[j, k, l] * c[b, l]
+                Pc[t, k] = acc
+                s += acc * c[b, k]
+            v[t] = s
+            if s < best_v:
+                run, run_v = best, best_v
+                best, best_v = t, s
+            elif s < run_v:
+                run, run_v = t, s
+        beaters = 2 if second and run >= 0 else 1
+        for slot in range(beaters):
+            k_t = best if slot == 0 else run
+            q = 0.0
+            for k in range(n):
+                for l in range(n):
+                    q += h[b, k] * abs(witnesses[idx[lo + k_t], k, l]) * h[b, l]
+            quad[slot] = q
+        margin = 0.0
+        for k in range(n):
+            margin += (abs(c[b, k]) + h[b, k]) ** 2
+        margin *= guard
+        count = out_ptr[b]
+        for t in range(hi - lo):
+            keep = False
+            for slot in range(beaters):
+                k_t = best if slot == 0 else run
+                low = v[t] - v[k_t] - quad[slot]
+                for k in range(n):
+                    low -= 2.0 * h[b, k] * abs(Pc[t, k] - Pc[k_t, k])
+                if not low > margin:
+                    keep = True
+            if keep:
+                out_idx[count] = idx[lo + t]
+                count += 1
+        out_ptr[b + 1] = count
+        index[b, 0], value[b, 0] = idx[lo + best], best_v
+        if run >= 0:
+            index[b, 1], value[b, 1] = idx[lo + run], run_v
+    return index, value, out_ptr, out_idx[:out_ptr[B]]
 
 
 def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, exclude=None,
                  grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000,
-                 return_points: bool = False, single: bool = False, return_used: bool = False):
+                 return_points: bool = False, return_used: bool = False):
     """Branch and bound: is each candidate covered by the witnesses up to ``slack``?
 
     Parameters
@@ -382,12 +420,9 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         Split levels, and open boxes per candidate, before giving up (UNDECIDED).
     return_points : bool
         Also return, per NEEDED candidate, the direction (C, n) where it beats the witnesses.
-    single : bool
-        Find the lowest witness at box centres in single precision (faster;
-        COVERED stays rigorous, NEEDED may be spurious and must be re-checked).
     return_used : bool
         Also return the witnesses each candidate's cover used: pairs
-        (candidate index, witness index), two int arrays.
+        (candidate index, witness index), two int arrays (a pair may repeat).
 
     Returns
     -------
@@ -396,12 +431,12 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
         than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
     """
-    status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single)
+    status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes)
     out = (status,) + ((points,) if return_points else ()) + ((used,) if return_used else ())
     return out if len(out) > 1 else status
 
 
-def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single):
+def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes):
     """:func:`sphere_cover`: the status and the directions where candidates were found NEEDED."""
     C, n = len(candidates), candidates.shape[1]
     points = np.full((C, n), np.nan)
@@ -414,62 +449,103 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
     grid = grid or {2: 16, 3: 8, 4: 4}.get(n, 2)
     lam = np.linalg.eigvalsh(candidates)[:, 0] * (1.0 - 1e-9)
     guard = ROUND_OFF * n * (np.max(np.abs(candidates), axis=(1, 2)) + np.max(np.abs(witnesses)))
-    face, cell = _face_boxes(n, grid)
-    row_cand = np.repeat(np.arange(C), len(face))
-    face, cell = np.tile(face, C), np.tile(cell, (C, 1))
+    box_face, box_cell = _face_boxes(n, grid)
+    row_cand = np.repeat(np.arange(C), len(box_face))
+    row_box = np.tile(np.arange(len(box_face)), C)
+    children = np.array(list(itertools.product((0, 1), repeat=n - 1)))
     per_side = grid
+    second = bool(np.any(exclude >= 0))
+    list_guard = 4.0 * ROUND_OFF * n * np.max(np.abs(witnesses))
+    ptr, idx = np.array([0, len(witnesses)]), np.arange(len(witnesses))
+    parent = np.zeros(len(box_face), dtype=int)
     for _ in range(max_depth):
-        box_face, box_cell, box = _unique_boxes(face, cell, per_side)
         c_box, h_box = _geometry(box_face, box_cell, per_side, n)
-        second = bool(np.any(exclude >= 0))
-        index, value = _two_lowest(c_box, witnesses, second, single)  # the lowest witness at each centre
-        own = index[box, 0] == exclude[row_cand]
-        local = np.where(own, index[box, 1], index[box, 0])
-        env_centre = np.where(own, value[box, 1], value[box, 0])
-        c, h = c_box[box], h_box[box]
-        P = candidates[row_cand]
-        own_centre = np.einsum("ri,rij,rj->r", c, P, c)
-        needed_row = env_centre - own_centre > 0.5 * slack * lam[row_cand] * np.sum(c * c, axis=1)
+        # the lowest witness at each centre, from the box's list (the parent's, shortened)
+        index, value, ptr, idx = _lowest_on_lists(c_box, h_box, witnesses, parent, ptr, idx, second, list_guard)
+        local, needed_row, covered_row = _judge_rows(c_box, h_box, row_box, row_cand, candidates, witnesses, index,
+                                                     value, exclude, lam, guard, slack)
         first_needed = (status[row_cand] == UNDECIDED) & needed_row
-        points[row_cand[first_needed]] = c[first_needed]
+        points[row_cand[first_needed]] = c_box[row_box[first_needed]]
         status[row_cand[needed_row]] = NEEDED
-        threshold = slack * lam[row_cand] - guard[row_cand] * np.sum((np.abs(c) + h) ** 2, axis=1)
-        covered_row = _upper_bound(witnesses[local] - P, c, h) <= threshold
         used_cand.append(row_cand[covered_row])
         used_wit.append(local[covered_row])
         open_row = ~covered_row & (status[row_cand] == UNDECIDED)
-        status[np.setdiff1d(np.flatnonzero(status == UNDECIDED), row_cand[open_row])] = COVERED
+        still_open = np.bincount(row_cand[open_row], minlength=C) > 0
+        status[(status == UNDECIDED) & ~still_open] = COVERED
         if not np.any(open_row):
-            return status, points, _used(used_cand, used_wit)
-        row_cand, face, cell = _split(row_cand[open_row], face[open_row], cell[open_row])
-        per_side *= 2
+            break
+        # split every open box in 2^(n-1) children (halving every free coordinate)
+        row_cand = np.repeat(row_cand[open_row], len(children))
+        key = (len(children) * row_box[open_row])[:, None] + np.arange(len(children))
         within = (np.bincount(row_cand, minlength=C) <= max_boxes)[row_cand]  # others stay UNDECIDED
-        row_cand, face, cell = row_cand[within], face[within], cell[within]
+        row_cand, key = row_cand[within], key.reshape(-1)[within]
         if len(row_cand) == 0:
-            return status, points, _used(used_cand, used_wit)
+            break
+        present = np.zeros(len(box_face) * len(children), dtype=bool)
+        present[key] = True
+        boxes = np.flatnonzero(present)
+        row_box = (np.cumsum(present) - 1)[key]
+        parent, child = np.divmod(boxes, len(children))
+        box_face, box_cell = box_face[parent], 2 * box_cell[parent] + children[child]
+        per_side *= 2
     return status, points, _used(used_cand, used_wit)
 
 
+@njit(cache=True)
+def _judge_rows(c_box, h_box, row_box, row_cand, candidates, witnesses, index, value, exclude, lam, guard, slack):
+    """Per row (candidate ``a``, box ``b``): the lowest witness ``w`` at the centre other than
+    ``a`` itself, whether ``a`` beats it there by more than ``(s/2) lambda_min |c|^2`` (NEEDED),
+    and whether the bound (*) of the module docstring for ``E = P_w - P_a`` on the box is at most
+    ``s lambda_min - guard sum (|c| + h)^2`` (covered). Compiled with numba (cached on disk).
+    """
+    R = len(row_box)
+    n = c_box.shape[1]
+    local = np.empty(R, dtype=np.int64)
+    needed = np.zeros(R, dtype=np.bool_)
+    covered = np.zeros(R, dtype=np.bool_)
+    Ec = np.empty(n)
+    for r in range(R):
+        b, a = row_box[r], row_cand[r]
+        slot = 1 if index[b, 0] == exclude[a] else 0
+        w = index[b, slot]
+        local[r] = w
+        own, norm2, spread = 0.0, 0.0, 0.0
+        for k in range(n):
+            acc = 0.0
+            for l in range(n):
+                acc += candidates[a, k, l] * c_box[b, l]
+            own += c_box[b, k] * acc
+            norm2 += c_box[b, k] ** 2
+            spread += (abs(c_box[b, k]) + h_box[b, k]) ** 2
+        needed[r] = value[b, slot] - own > 0.5 * slack * lam[a] * norm2
+        bound = 0.0
+        for k in range(n):
+            acc = 0.0
+            for l in range(n):
+                e = witnesses[w, k, l] - candidates[a, k, l]
+                acc += e * c_box[b, l]
+                bound += h_box[b, k] * abs(e) * h_box[b, l]
+            Ec[k] = acc
+        for k in range(n):
+            bound += Ec[k] * c_box[b, k] + 2.0 * abs(Ec[k]) * h_box[b, k]
+        covered[r] = bound <= slack * lam[a] - guard[a] * spread
+    return local, needed, covered
+
+
 def _used(cand: list, wit: list):
-    """Distinct (candidate, witness) pairs of the covers, from per-level lists."""
-    pairs = np.unique(np.column_stack([np.concatenate(cand), np.concatenate(wit)]), axis=0)
-    return pairs[:, 0], pairs[:, 1]
+    """(candidate, witness) pairs of the covers (with repeats), from per-level lists."""
+    return np.concatenate(cand), np.concatenate(wit)
 
 
 def _mark_winners(P: np.ndarray, x: np.ndarray, margin: np.ndarray, necessary: np.ndarray,
-                  points: np.ndarray, block: int = 1024) -> None:
+                  points: np.ndarray) -> None:
     """At each direction ``x[r]`` (rows with ``nan`` skipped), the matrix beating all others by more
     than ``margin |x|^2`` is necessary: mark it and record the direction (in place)."""
     x = x[np.all(np.isfinite(x), axis=1)]
     x = x / np.linalg.norm(x, axis=1, keepdims=True)
     winner = np.full(len(x), -1)
-    n = P.shape[1]
-    flat = P.reshape(len(P), n * n).T
-    for lo in range(0, len(x), block):
-        chunk = x[lo:lo + block]
-        won, sample = _strict_winners((chunk[:, :, None] * chunk[:, None, :]).reshape(len(chunk), n * n) @ flat,
-                                      margin, 0.0)
-        winner[lo + sample] = won
+    won, sample = _sample_winners(P, x, margin, 0.0)
+    winner[sample] = won
     found = winner >= 0
     fresh = found & ~necessary[np.maximum(winner, 0)]
     necessary[winner[found]] = True
@@ -505,7 +581,7 @@ def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None,
     candidates = np.flatnonzero(~necessary)
     if len(candidates) == 0:
         return PruneStats(np.arange(len(P)), points=points)
-    status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True, single=True)
+    status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
     alive[candidates[status == COVERED]] = False
     _mark_winners(P, found[status == NEEDED], margin, necessary, points)
     rest = candidates[(status != COVERED) & ~necessary[candidates]]

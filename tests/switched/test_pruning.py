@@ -99,15 +99,21 @@ def test_hints_change_nothing_but_the_work():
     assert abs(len(hinted.keep) - len(plain.keep)) <= 2
 
 
-def test_single_precision_search_covers_only_what_double_covers():
-    rng = np.random.default_rng(13)
-    P = _spd(rng, 300, 3, 0.3)
-    witnesses = P[prune(P, slack=1e-10, method="sphere").keep[::2]]
-    double = sphere_cover(P, witnesses, 1e-10)
-    single = sphere_cover(P, witnesses, 1e-10, single=True)
-    assert np.all(double[single == COVERED] == COVERED)
-    # spurious NEEDED verdicts (re-checked by prune) are the price; most covers are still found
-    assert np.sum(single == COVERED) >= 0.5 * np.sum(double == COVERED) > 0
+@pytest.mark.parametrize("n, count, shift", [(3, 300, 0.3), (3, 120, 0.05), (4, 60, 0.3)])
+def test_witness_list_search_matches_reference(load_reference, n, count, shift):
+    """Per-box witness lists and the compiled row tests give the frozen full-list search's verdicts and points."""
+    reference = load_reference(__file__, "reference_pruning")
+    rng = np.random.default_rng(13 + n + count)
+    P = _spd(rng, count, n, shift)
+    kept = prune(P, slack=1e-10, method="sphere").keep
+    witnesses = P[kept[::2]]
+    fast, fast_points = sphere_cover(P, witnesses, 1e-10, return_points=True)
+    slow, slow_points = reference.sphere_cover(P, witnesses, 1e-10, return_points=True)
+    assert np.array_equal(fast, slow) and np.sum(fast == COVERED) > 0 and np.sum(fast == NEEDED) > 0
+    assert np.array_equal(fast_points, slow_points, equal_nan=True)
+    exclude = np.arange(len(kept))  # every kept matrix against all of them, each without itself
+    fast = sphere_cover(P[kept], P[kept], 1e-10, exclude=exclude)
+    assert np.array_equal(fast, reference.sphere_cover(P[kept], P[kept], 1e-10, exclude=exclude))
 
 
 def test_sphere_and_arc_cover_agree_in_2d():
