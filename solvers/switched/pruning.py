@@ -83,13 +83,14 @@ def forms(P: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def necessary_at_samples(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float = 0.0,
-                         relative: float = 0.0, return_points: bool = False):
+                         relative: float = 0.0, return_points: bool = False, lists: bool = False):
     """:func:`sampled_necessary` over the directions ``X`` (S, n) (:func:`_sample_winners`).
 
-    With ``return_points`` also, per matrix, a sample where it wins (``nan`` rows elsewhere).
+    With ``return_points`` also, per matrix, a sample where it wins (``nan`` rows elsewhere);
+    ``lists``: by box witness lists (:func:`_two_lowest_by_boxes`, n >= 3).
     """
     where = np.full(len(P), -1)
-    winner, sample = _sample_winners(P, X, margin, relative)
+    winner, sample = _sample_winners(P, X, margin, relative, lists=lists)
     where[winner] = sample
     necessary = where >= 0
     if not return_points:
@@ -100,9 +101,14 @@ def necessary_at_samples(P: np.ndarray, X: np.ndarray, margin: np.ndarray | floa
 
 
 def _sample_winners(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float, relative: float,
-                    block: int = 1024):
+                    block: int = 1024, lists: bool = False):
     """The matrices beating all others at a direction of ``X`` (S, n) by more than
-    ``margin[a] + relative x'P_a x``, and those directions' indices, in blocks of matrix products."""
+    ``margin[a] + relative x'P_a x``, and those directions' indices, in blocks of matrix products
+    (``lists``: each direction against its box's witness list, :func:`_two_lowest_by_boxes`)."""
+    if lists and len(P) > 1 and len(X):
+        best, lowest, second = _two_lowest_by_boxes(P, X)
+        strict = np.flatnonzero(second - lowest > np.broadcast_to(margin, (len(P),))[best] + relative * lowest)
+        return best[strict], strict
     n = X.shape[1]
     flat = P.reshape(len(P), n * n).T
     winners, samples = [], []
@@ -113,6 +119,71 @@ def _sample_winners(P: np.ndarray, X: np.ndarray, margin: np.ndarray | float, re
         winners.append(winner)
         samples.append(lo + sample)
     return np.concatenate(winners or [np.zeros(0, dtype=int)]), np.concatenate(samples or [np.zeros(0, dtype=int)])
+
+
+def _two_lowest_by_boxes(P: np.ndarray, X: np.ndarray, grid: int = 8, depth: int = 5):
+    """Per direction ``X[s]`` the lowest matrix of ``P`` (K, n, n), its value ``x'Px`` and the next
+    lowest value, each direction evaluated only against the witness list of its box.
+
+    A direction lies (up to sign) in one box of the cube faces with ``grid 2^depth`` boxes per
+    side; the lists of the boxes holding directions are built top-down by
+    :func:`_lowest_on_lists` (dropping only matrices above the two lowest on the whole box),
+    so the two lowest values at any direction of a box are attained on its list. The values
+    are summed in another order than the matrix products of :func:`_sample_winners`.
+    """
+    S, n = X.shape
+    face = np.argmax(np.abs(X), axis=1)
+    free = np.array([[d for d in range(n) if d != f] for f in range(n)])
+    y = X[np.arange(S)[:, None], free[face]] / X[np.arange(S), face][:, None]
+    cell = np.clip(np.floor((y + 1.0) * 0.5 * grid * 2 ** depth).astype(np.int64), 0, grid * 2 ** depth - 1)
+    guard = 4.0 * ROUND_OFF * n * np.max(np.abs(P))
+    ptr, idx = np.array([0, len(P)]), np.arange(len(P))
+    keys = parent = None
+    for level in range(depth + 1):
+        side = grid * 2 ** level
+        box_key = _box_key(face, cell >> (depth - level), side)
+        level_keys, first, point_box = np.unique(box_key, return_index=True, return_inverse=True)
+        box_face, box_cell = face[first], cell[first] >> (depth - level)
+        parent = (np.zeros(len(first), dtype=np.int64) if keys is None
+                  else np.searchsorted(keys, _box_key(box_face, box_cell >> 1, side // 2)))
+        c_box, h_box = _geometry(box_face, box_cell, side, n)
+        _, _, ptr, idx = _lowest_on_lists(c_box, h_box, P, parent, ptr, idx, True, guard)
+        keys = level_keys
+    return _two_lowest_on_lists(np.ascontiguousarray(X, dtype=float), point_box.reshape(-1), P, ptr, idx)
+
+
+def _box_key(face: np.ndarray, cell: np.ndarray, side: int) -> np.ndarray:
+    """One integer per box (face, cell) of a level with ``side`` boxes per side."""
+    key = face.astype(np.int64)
+    for j in range(cell.shape[1]):
+        key = key * side + cell[:, j]
+    return key
+
+
+@njit(cache=True)
+def _two_lowest_on_lists(X, point_box, P, ptr, idx):
+    """Per direction the lowest ``x'P_a x`` over its box's list, its index, and the next lowest value."""
+    S, n = X.shape
+    best = np.zeros(S, dtype=np.int64)
+    lowest = np.full(S, np.inf)
+    second = np.full(S, np.inf)
+    for s in range(S):
+        b = point_box[s]
+        low, sec, arg = np.inf, np.inf, -1
+        for t in range(ptr[b], ptr[b + 1]):
+            a = idx[t]
+            val = 0.0
+            for k in range(n):
+                acc = 0.0
+                for l in range(n):
+                    acc += P[a, k, l] * X[s, l]
+                val += X[s, k] * acc
+            if val < low:
+                arg, low, sec = a, val, low
+            elif val < sec:
+                sec = val
+        best[s], lowest[s], second[s] = arg, low, sec
+    return best, lowest, second
 
 
 def _strict_winners(G: np.ndarray, margin: np.ndarray | float, relative: float):
@@ -431,12 +502,13 @@ def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, ex
         ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
         than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
     """
-    status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes)
+    status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes,
+                                          return_used)
     out = (status,) + ((points,) if return_points else ()) + ((used,) if return_used else ())
     return out if len(out) > 1 else status
 
 
-def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes):
+def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, collect_used):
     """:func:`sphere_cover`: the status and the directions where candidates were found NEEDED."""
     C, n = len(candidates), candidates.shape[1]
     points = np.full((C, n), np.nan)
@@ -467,8 +539,9 @@ def _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_b
         first_needed = (status[row_cand] == UNDECIDED) & needed_row
         points[row_cand[first_needed]] = c_box[row_box[first_needed]]
         status[row_cand[needed_row]] = NEEDED
-        used_cand.append(row_cand[covered_row])
-        used_wit.append(local[covered_row])
+        if collect_used:
+            used_cand.append(row_cand[covered_row])
+            used_wit.append(local[covered_row])
         open_row = ~covered_row & (status[row_cand] == UNDECIDED)
         still_open = np.bincount(row_cand[open_row], minlength=C) > 0
         status[(status == UNDECIDED) & ~still_open] = COVERED
@@ -538,13 +611,13 @@ def _used(cand: list, wit: list):
 
 
 def _mark_winners(P: np.ndarray, x: np.ndarray, margin: np.ndarray, necessary: np.ndarray,
-                  points: np.ndarray) -> None:
+                  points: np.ndarray, lists: bool = False) -> None:
     """At each direction ``x[r]`` (rows with ``nan`` skipped), the matrix beating all others by more
     than ``margin |x|^2`` is necessary: mark it and record the direction (in place)."""
     x = x[np.all(np.isfinite(x), axis=1)]
     x = x / np.linalg.norm(x, axis=1, keepdims=True)
     winner = np.full(len(x), -1)
-    won, sample = _sample_winners(P, x, margin, 0.0)
+    won, sample = _sample_winners(P, x, margin, 0.0, lists=lists)
     winner[sample] = won
     found = winner >= 0
     fresh = found & ~necessary[np.maximum(winner, 0)]
@@ -574,16 +647,16 @@ def prune_sphere(P: np.ndarray, slack: float, samples: int | None = None,
     n = P.shape[1]
     margin = 0.5 * slack * np.linalg.eigvalsh(P)[:, 0]
     X = sphere_directions(n, samples or {2: 1024, 3: 8192}.get(n, 16384))
-    necessary, points = necessary_at_samples(P, X, margin, return_points=True)
+    necessary, points = necessary_at_samples(P, X, margin, return_points=True, lists=True)
     if hints is not None:
-        _mark_winners(P, hints, margin, necessary, points)
+        _mark_winners(P, hints, margin, necessary, points, lists=True)
     alive = np.ones(len(P), dtype=bool)
     candidates = np.flatnonzero(~necessary)
     if len(candidates) == 0:
         return PruneStats(np.arange(len(P)), points=points)
     status, found = sphere_cover(P[candidates], P[necessary], slack, return_points=True)
     alive[candidates[status == COVERED]] = False
-    _mark_winners(P, found[status == NEEDED], margin, necessary, points)
+    _mark_winners(P, found[status == NEEDED], margin, necessary, points, lists=True)
     rest = candidates[(status != COVERED) & ~necessary[candidates]]
     undecided = 0
     if len(rest):

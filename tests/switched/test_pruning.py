@@ -116,6 +116,20 @@ def test_witness_list_search_matches_reference(load_reference, n, count, shift):
     assert np.array_equal(fast, reference.sphere_cover(P[kept], P[kept], 1e-10, exclude=exclude))
 
 
+@pytest.mark.parametrize("n", [3, 4])
+def test_box_witness_lists_find_the_two_lowest_at_directions(n):
+    """Directions against their boxes' witness lists: the same lowest matrix and values as all matrices."""
+    from sensorplan.solvers.switched.pruning import _two_lowest_by_boxes, forms, sphere_directions
+
+    rng = np.random.default_rng(21 + n)
+    P = _spd(rng, 2000, n, 0.1)
+    X = np.vstack([sphere_directions(n, 3000, seed=n), -np.eye(n), [[1.0] * n]])
+    best, lowest, second = _two_lowest_by_boxes(P, X)
+    F = np.sort(forms(P, X), axis=0)
+    assert np.array_equal(best, np.argmin(forms(P, X), axis=0))
+    assert np.allclose(lowest, F[0], rtol=1e-13) and np.allclose(second, F[1], rtol=1e-13)
+
+
 def test_sphere_and_arc_cover_agree_in_2d():
     rng = np.random.default_rng(9)
     P = _spd(rng, 80, 2, 0.2)
