@@ -3,35 +3,14 @@
 The numpy implementation before the per-box witness lists and the compiled row tests: at
 every level the lowest witness at each box centre is found among *all* witnesses (a
 matrix product), and every (candidate, box) row is judged with numpy gathers. Kept so that
-the fast search can be checked against it (same verdicts).
+the fast search can be checked against it (same verdicts); the box geometry and the
+verdict codes are the package's.
 """
 import itertools
 
 import numpy as np
 
-ROUND_OFF = 64 * np.finfo(float).eps
-
-COVERED, NEEDED, UNDECIDED = 1, -1, 0
-
-
-
-def _face_boxes(n: int, grid: int):
-    """Level-0 boxes: ``grid^(n-1)`` per face ``y_face = 1``; integer corner index per free coordinate."""
-    cells = np.stack(np.meshgrid(*[np.arange(grid)] * (n - 1), indexing="ij"), -1).reshape(-1, n - 1)
-    face = np.repeat(np.arange(n), len(cells))
-    return face, np.tile(cells, (n, 1))
-
-
-def _geometry(face: np.ndarray, cell: np.ndarray, per_side: int, n: int):
-    """Centres ``c`` and half-widths ``h`` (B, n) of boxes on the faces, ``per_side`` boxes per side."""
-    free = np.array([[d for d in range(n) if d != f] for f in range(n)])
-    rows = np.arange(len(face))[:, None]
-    c = np.zeros((len(face), n))
-    h = np.zeros((len(face), n))
-    c[rows, free[face]] = -1.0 + (2.0 * cell + 1.0) / per_side
-    h[rows, free[face]] = 1.0 / per_side
-    c[np.arange(len(face)), face] = 1.0
-    return c, h
+from sensorplan.solvers.switched.pruning import COVERED, NEEDED, ROUND_OFF, UNDECIDED, _face_boxes, _geometry
 
 
 def _two_lowest(points: np.ndarray, witnesses: np.ndarray, second: bool, single: bool = False,
@@ -102,36 +81,7 @@ def _unique_boxes(face: np.ndarray, cell: np.ndarray, per_side: int):
 def sphere_cover(candidates: np.ndarray, witnesses: np.ndarray, slack: float, exclude=None,
                  grid: int | None = None, max_depth: int = 30, max_boxes: int = 20_000,
                  return_points: bool = False, single: bool = False, return_used: bool = False):
-    """Branch and bound: is each candidate covered by the witnesses up to ``slack``?
-
-    Parameters
-    ----------
-    candidates : ndarray, shape (C, n, n)
-    witnesses : ndarray, shape (J, n, n)
-    slack : float
-        Relative slack ``s > 0`` (see the module docstring).
-    exclude : ndarray of int, shape (C,), optional
-        Index of the candidate itself among the witnesses (-1: not there).
-    grid : int, optional
-        Level-0 boxes per side of each face.
-    max_depth, max_boxes : int
-        Split levels, and open boxes per candidate, before giving up (UNDECIDED).
-    return_points : bool
-        Also return, per NEEDED candidate, the direction (C, n) where it beats the witnesses.
-    single : bool
-        Find the lowest witness at box centres in single precision (faster;
-        COVERED stays rigorous, NEEDED may be spurious and must be re-checked).
-    return_used : bool
-        Also return the witnesses each candidate's cover used: pairs
-        (candidate index, witness index), two int arrays.
-
-    Returns
-    -------
-    status : ndarray of int, shape (C,)
-        ``COVERED`` (``min_j x'W_j x <= x'P x + s lambda_min(P) |x|^2`` for all
-        ``x``), ``NEEDED`` (some ``x`` where ``x'Px`` beats every witness by more
-        than ``(s/2) lambda_min(P)|x|^2``) or ``UNDECIDED``.
-    """
+    """The full-list branch and bound; arguments and verdicts as the package's ``sphere_cover``."""
     status, points, used = _sphere_search(candidates, witnesses, slack, exclude, grid, max_depth, max_boxes, single)
     out = (status,) + ((points,) if return_points else ()) + ((used,) if return_used else ())
     return out if len(out) > 1 else status
