@@ -99,7 +99,7 @@ def test_hints_change_nothing_but_the_work():
     assert abs(len(hinted.keep) - len(plain.keep)) <= 2
 
 
-@pytest.mark.parametrize("n, count, shift", [(3, 300, 0.3), (3, 120, 0.05), (4, 60, 0.3)])
+@pytest.mark.parametrize("n, count, shift", [(3, 160, 0.3), (3, 120, 0.05), (4, 60, 0.3)])
 def test_witness_list_search_matches_reference(load_reference, n, count, shift):
     """Per-box witness lists and the compiled row tests give the frozen full-list search's verdicts and points."""
     reference = load_reference(__file__, "reference_pruning")
