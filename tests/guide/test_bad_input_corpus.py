@@ -531,7 +531,8 @@ def test_non_finite_cost_is_a_solver_failure(argv, workdir, capfd):
     code = cli.main(_argv(argv, workdir))
     out, err = capfd.readouterr()
     assert code == 3, err
-    lines = err.strip().splitlines()
+    # a slow machine may add the solver's own progress lines ("exact: step k/N, ..."); the error is one line
+    lines = [line for line in err.strip().splitlines() if not line.startswith("exact: step ")]
     assert len(lines) == 1 and "non-finite cost" in lines[0] and "Traceback" not in err
     if "--json" in argv:
         result = json.loads(out, parse_constant=lambda name: pytest.fail(f"bare {name} in JSON"))
