@@ -154,13 +154,16 @@ def _warm_start_guess(problem: SwitchedLQ, start: SwitchedTrajectory) -> dict:
 
 
 def solve_minlp(problem: SwitchedLQ, time_limit_s: float = 120.0, upper_bound: float | None = None,
-                warm_start: SwitchedTrajectory | None = None):
+                warm_start: SwitchedTrajectory | None = None, node_limit: int | None = None):
     """Free modes by bonmin (B-BB) on the convex disaggregated MIQP.
 
     Parameters
     ----------
     time_limit_s : float
-        bonmin's wall-clock limit (s).
+        bonmin's time limit (CPU s). Where it binds, the result depends on the machine's speed.
+    node_limit : int, optional
+        bonmin's limit on branch-and-bound nodes: a limit that binds at the same point on every
+        machine, so a sweep's rows are reproducible (with ``time_limit_s`` only as a safety net).
     upper_bound : float, optional
         Cost used for the big-M bounds; default the warm start's cost, else the best single-mode LQR.
     warm_start : SwitchedTrajectory, optional
@@ -172,7 +175,7 @@ def solve_minlp(problem: SwitchedLQ, time_limit_s: float = 120.0, upper_bound: f
     -------
     SwitchedTrajectory
         ``status`` is bonmin's (``SUCCESS``: optimal within a relative gap of
-        1e-6; ``LIMIT_EXCEEDED``: time limit, nothing proved beyond the
+        1e-6; ``LIMIT_EXCEEDED``: time or node limit, nothing proved beyond the
         returned incumbent). ``upper_bound`` is the returned trajectory's cost;
         ``method`` is ``"minlp"`` when bonmin's point is returned and
         ``"minlp (warm start)"`` when the incumbent is the warm start. Raises
@@ -185,6 +188,8 @@ def solve_minlp(problem: SwitchedLQ, time_limit_s: float = 120.0, upper_bound: f
     ocp = disaggregated_ocp(problem, m_x, m_u, discrete=True)
     options = {"bonmin.time_limit": float(time_limit_s), "bonmin.algorithm": "B-BB",
                "bonmin.allowable_gap": 0.0, "bonmin.allowable_fraction_gap": 1e-6}
+    if node_limit is not None:
+        options["bonmin.node_limit"] = int(node_limit)
     guess = {"w": np.eye(problem.n_modes)[0]}
     if warm_start is not None:
         guess = _warm_start_guess(problem, warm_start)

@@ -11,8 +11,10 @@ at the same horizons (``problem = "chapter6"``, deterministic: its replicates re
 the row, its states and modes are stored for the Fig. 6.2 panel, and it skips bonmin)
 each point solves the problem exactly
 (:func:`sensorplan.solvers.switched.exact.solve_exact`, certified bounds), by SDRE
-forward-backward sweeps, by the convex MIQP in bonmin (time limit
-``minlp_time_limit_s``; only up to ``MINLP_MAX_N``) and by its convex
+forward-backward sweeps, by the convex MIQP in bonmin (at most ``MINLP_NODE_LIMIT``
+branch-and-bound nodes, a limit that binds at the same node on every machine, so rows do
+not depend on the machine's speed; ``minlp_time_limit_s`` is only a safety net; only up to
+``MINLP_MAX_N``) and by its convex
 relaxation, and records relative gaps ``(cost - exact) / exact`` and solve
 times. 3-D instances stop at N = 20 (``exclude``): there the exact solver
 certifies every instance measured in seconds (at most ~20 s), while at N = 30 some
@@ -33,6 +35,9 @@ from sensorplan.studies.study import Study
 
 MISS_TOL = 1e-6  # relative gap counted as "missed the optimum"
 MINLP_MAX_N = 10
+#: The hardest instance of the stored runs needs ~6 000 nodes (~60 CPU s); a 60-s time limit made it flip
+#: between SUCCESS and LIMIT_EXCEEDED from one run to the next.
+MINLP_NODE_LIMIT = 10_000
 
 
 def instance(point, seed):
@@ -73,8 +78,8 @@ def run(point, seed):
     }
     if N <= MINLP_MAX_N and point.get("problem", "random") == "random":  # bonmin: 30 s on the example at N = 10
         try:
-            minlp = solve_minlp(problem, time_limit_s=float(point.get("minlp_time_limit_s", 60.0)),
-                                upper_bound=sdre.cost)
+            minlp = solve_minlp(problem, time_limit_s=float(point.get("minlp_time_limit_s", 600.0)),
+                                upper_bound=sdre.cost, node_limit=MINLP_NODE_LIMIT)
             row.update(minlp_cost=minlp.cost, minlp_gap=(minlp.cost - exact.cost) / exact.cost,
                        minlp_time_s=minlp.solve_time_s, minlp_status=minlp.status)
         except SolverError as exc:
@@ -152,7 +157,7 @@ STUDY = Study(
                         id="sdre-attains-optimum", at_most=0.05, min_n=20,
                         statistic="share of instances where the SDRE misses the exact optimum"),
         claims.fraction(_on_random(_minlp_at_optimum), "bonmin on the convex MIQP reaches the exact optimum (at least 90% of "
-                        f"the instances with N <= {MINLP_MAX_N}; a time-out counts against it)", "ours",
+                        f"the instances with N <= {MINLP_MAX_N}; reaching the node limit counts against it)", "ours",
                         id="minlp-attains-optimum", at_least=0.9, min_n=20,
                         statistic="share of MINLP runs at the exact optimum"),
         claims.fraction(_on_random(_relaxation_below), "the convex relaxation is a lower bound of the exact optimum (at least "

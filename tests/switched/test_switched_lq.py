@@ -79,6 +79,18 @@ def test_minlp_warm_start_is_the_incumbent_floor():
     assert minlp.status.startswith("SUCCESS") and abs(minlp.cost - exact.cost) <= 1e-6 * exact.cost
 
 
+def test_minlp_node_limit_binds_the_same_on_every_run():
+    """A node limit (not a time limit) stops bonmin: the same limited result twice, and a limit that
+    does not bind gives the unlimited search's result bit for bit."""
+    problem = random_switched_lq(2, n_modes=3, n_states=2, N=6)
+    sdre = solve_sdre(problem)
+    limited = [solve_minlp(problem, warm_start=sdre, node_limit=1) for _ in range(2)]
+    assert all(r.status == "LIMIT_EXCEEDED" for r in limited)
+    assert limited[0].cost == limited[1].cost and np.array_equal(limited[0].modes, limited[1].modes)
+    free, generous = solve_minlp(problem, warm_start=sdre), solve_minlp(problem, warm_start=sdre, node_limit=10_000)
+    assert generous.status == free.status and generous.cost == free.cost
+
+
 def test_single_mode_riccati_converges_to_dlqr():
     problem = chapter6_example(N=600)
     for mode, (K, S, _) in enumerate(infinite_horizon_gains(problem), start=1):
