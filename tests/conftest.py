@@ -15,7 +15,6 @@ Hypothesis profile: ``default`` (the default run) or ``slow`` (more examples; ``
 """
 import importlib.util
 import os
-import signal
 import sys
 from pathlib import Path
 
@@ -38,19 +37,6 @@ def _load_reference(test_file: str, name: str):
     sys.modules[spec.name] = module  # dataclasses look their module up
     spec.loader.exec_module(module)
     return module
-
-
-@pytest.fixture(autouse=True)
-def python_owns_sigint():
-    """Re-install Python's Ctrl-C handler at the C level before each test.
-
-    On a fresh checkout (cold numba caches) some native library used by an earlier test in the same
-    worker leaves SIGINT ignored at the C level while Python still reports its own handler; child
-    processes then inherit the ignored signal, and the Ctrl-C tests see no interrupt at all. Which
-    library does it is not yet known; this keeps each test's signal state its own.
-    """
-    signal.signal(signal.SIGINT, signal.getsignal(signal.SIGINT))
-    yield
 
 
 @pytest.fixture(scope="session")
